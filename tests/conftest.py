@@ -1,0 +1,30 @@
+import numpy as np
+import pytest
+
+from wheelset_model import Bearing, Disc, Material, Segment, Wheelset
+
+
+def uniform_beam(length=10.0, D=0.05, d=0.0, n=20, bearings=(), discs=(), material=None):
+    """A uniform shaft split into ``n`` elements."""
+    mat = material or Material()
+    return Wheelset(mat, (Segment(length, D, d, n),), tuple(discs), tuple(bearings), name="beam")
+
+
+@pytest.fixture
+def beam():
+    return uniform_beam
+
+
+@pytest.fixture(scope="session")
+def default_matrices():
+    from wheelset_model import assemble
+    from wheelset_model.modelfile import default_model
+
+    return assemble(default_model())
+
+
+@pytest.fixture(scope="session")
+def default_modes(default_matrices):
+    from wheelset_model import solve_modes
+
+    return solve_modes(default_matrices, count=12)

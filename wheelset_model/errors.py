@@ -1,0 +1,23 @@
+"""Exceptions and warnings of the library."""
+
+from __future__ import annotations
+
+
+class WheelsetError(ValueError):
+    """Bad input: the message names every field, its value and the allowed range.
+
+    Attributes
+    ----------
+    problems : list of str
+        One line per problem, each starting with the field name.
+    """
+
+    def __init__(self, problems, context: str = "invalid input"):
+        if isinstance(problems, str):
+            problems = [problems]
+        self.problems = list(problems)
+        super().__init__(f"{context}:\n  - " + "\n  - ".join(self.problems))
+
+
+class InadmissibleMaterialWarning(UserWarning):
+    """The viscoelastic kernel gives a non-positive long-term modulus (Γ* ≥ 1)."""
