@@ -104,10 +104,8 @@ class ModalResult:
 def _separate_planes(M: np.ndarray, lam: np.ndarray, Q: np.ndarray) -> np.ndarray:
     """Within each degenerate cluster, rotate the basis so that each vector is, as far as
     possible, in one bending plane (eigh returns an arbitrary basis of a double root)."""
-    n = M.shape[0]
-    local = np.arange(n) % NDOF
-    P = np.diag(np.isin(local, _GROUPS["vertical"]).astype(float)) @ M
-    P = 0.5 * (P + P.T)
+    vert = np.isin(np.arange(M.shape[0]) % NDOF, _GROUPS["vertical"])
+    Mv = M[np.ix_(vert, vert)]
     i = 0
     while i < len(lam):
         j = i + 1
@@ -115,7 +113,7 @@ def _separate_planes(M: np.ndarray, lam: np.ndarray, Q: np.ndarray) -> np.ndarra
             j += 1
         if j - i > 1:
             B = Q[:, i:j]
-            _, V = np.linalg.eigh(B.T @ P @ B)
+            _, V = np.linalg.eigh(B[vert].T @ Mv @ B[vert])
             Q[:, i:j] = B @ V[:, ::-1]  # vertical-most first
         i = j
     return Q
@@ -145,9 +143,12 @@ def solve_modes(matrices: SystemMatrices, count: int | None = None) -> ModalResu
     K = matrices.stiffness()
     M = matrices.M
     n = M.shape[0]
-    sub = None if count is None else [0, min(count, n) - 1]
+    # two extra modes so that a degenerate pair is never cut at the end of the list
+    sub = None if count is None or count + 2 >= n else [0, count + 1]
     lam, Q = sla.eigh(K, M, subset_by_index=sub)
     Q = _separate_planes(M, lam, Q)
+    if count is not None:
+        lam, Q = lam[:count], Q[:, :count]
     modes = []
     for k, (l, q) in enumerate(zip(lam, Q.T)):
         f = float(np.sqrt(max(l, 0.0)) / (2 * np.pi))

@@ -153,6 +153,12 @@ def default_model() -> Wheelset:
     return load_model(None)
 
 
+def _toml_value(v) -> str:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return repr(v)
+    return repr(int(v)) if isinstance(v, int) else repr(float(v))
+
+
 def dump_model(model: Wheelset, header: str | None = None) -> str:
     """Serialise a :class:`Wheelset` to model-file TOML text."""
     out = []
@@ -161,14 +167,14 @@ def dump_model(model: Wheelset, header: str | None = None) -> str:
     out.append(f'name = "{model.name}"\n')
     out.append("[material]")
     for f in _fields(Material):
-        out.append(f"{f} = {getattr(model.material, f)!r}")
+        out.append(f"{f} = {_toml_value(getattr(model.material, f))}")
     for seg in model.segments:
         out.append("\n[[shaft.segments]]")
-        out += [f"{f} = {getattr(seg, f)!r}" for f in _fields(Segment)]
+        out += [f"{f} = {_toml_value(getattr(seg, f))}" for f in _fields(Segment)]
     for d in model.discs:
         out.append("\n[[discs]]")
-        out += [f"{f} = {getattr(d, f)!r}" for f in _fields(Disc)]
+        out += [f"{f} = {_toml_value(getattr(d, f))}" for f in _fields(Disc)]
     for b in model.bearings:
         out.append("\n[[bearings]]")
-        out += [f"{f} = {getattr(b, f)!r}" for f in _fields(Bearing)]
+        out += [f"{f} = {_toml_value(getattr(b, f))}" for f in _fields(Bearing)]
     return "\n".join(out) + "\n"

@@ -1,0 +1,82 @@
+"""Benchmarks: one command, ratios measured side by side in one run.
+
+    python benchmarks/run.py [--quick] [--only NAME ...]
+
+Each benchmark times the project's path and a reference on the same data in
+the same process, alternating, and prints the median of each and their ratio.
+Record the figures in docs/performance.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+BENCHMARKS = {}
+
+
+def benchmark(fn):
+    BENCHMARKS[fn.__name__] = fn
+    return fn
+
+
+def timeit(fn, repeat):
+    ts = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return statistics.median(ts)
+
+
+def side_by_side(label, ours, ref, repeat, ref_label="reference"):
+    """Alternate the two callables ``repeat`` times; print medians and the ratio."""
+    a, b = [], []
+    for _ in range(repeat):
+        a.append(timeit(ours, 1))
+        b.append(timeit(ref, 1))
+    ma, mb = statistics.median(a), statistics.median(b)
+    print(f"{label:<44} ours {ma * 1e3:9.3f} ms   {ref_label} {mb * 1e3:9.3f} ms   "
+          f"ratio {ma / mb:6.2f}")
+    return ma, mb
+
+
+@benchmark
+def modal_solve(quick):
+    import scipy.linalg as sla
+
+    from wheelset_model import assemble, solve_modes
+    from wheelset_model.modelfile import default_model
+
+    model = default_model()
+    S = assemble(model)
+    K, M = S.stiffness(), S.M
+    side_by_side("default model: build + modes (12)", lambda: solve_modes(assemble(model), 12),
+                 lambda: sla.eigh(K, M, subset_by_index=[0, 11]), 5 if quick else 20,
+                 "bare eigh")
+    side_by_side("default model: modes (12) on built matrices", lambda: solve_modes(S, 12),
+                 lambda: sla.eigh(K, M, subset_by_index=[0, 11]), 5 if quick else 20,
+                 "bare eigh")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions")
+    ap.add_argument("--only", nargs="*", choices=sorted(BENCHMARKS))
+    a = ap.parse_args(argv)
+    print(f"python {platform.python_version()} on {platform.machine()}, {os.cpu_count()} cpus, "
+          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
+    for name in a.only or BENCHMARKS:
+        BENCHMARKS[name](a.quick)
+
+
+if __name__ == "__main__":
+    main()
