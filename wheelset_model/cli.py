@@ -24,6 +24,8 @@ def cmd_modes(args) -> int:
     from .assembly import assemble
     from .modal import solve_modes
 
+    if _viscoelastic_requested(args):
+        return _cmd_modes_viscoelastic(args)
     model = _load(args)
     res = solve_modes(assemble(model), count=args.count)
     if args.json:
@@ -33,6 +35,93 @@ def cmd_modes(args) -> int:
     else:
         print(f"Natural frequencies of '{model.name}' (non-rotating, elastic material)")
         print(res.table())
+    return 0
+
+
+_VISCO_OPTIONS = {"A": "--A", "alpha": "--alpha", "beta": "--beta", "freezing": "--freezing",
+                  "freezing_frequency": "--freezing-frequency"}
+
+
+def _viscoelastic_requested(args) -> bool:
+    given = [flag for dest, flag in _VISCO_OPTIONS.items() if getattr(args, dest, None) is not None]
+    if given and not args.viscoelastic:
+        raise WheelsetError([f"{flag}: only with --viscoelastic" for flag in given],
+                            "viscoelastic options without --viscoelastic")
+    return bool(getattr(args, "viscoelastic", False))
+
+
+def _cmd_modes_viscoelastic(args) -> int:
+    import warnings
+
+    from .assembly import assemble
+    from .errors import InadmissibleMaterialWarning
+    from .viscoelastic import Kernel, ViscoelasticMaterial
+    from .viscoelastic_modes import Freezing, solve_viscoelastic_modes
+
+    d = Kernel()
+    kernel = Kernel(d.A if args.A is None else args.A, d.alpha if args.alpha is None else args.alpha,
+                    d.beta if args.beta is None else args.beta)
+    strategy = args.freezing or ("fixed" if args.freezing_frequency is not None else "paper")
+    freezing = Freezing(strategy, args.freezing_frequency)
+    problems = kernel.validate("kernel") + freezing.validate()
+    if problems:
+        raise WheelsetError(problems, "invalid viscoelastic options")
+    model = _load(args)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", InadmissibleMaterialWarning)
+        try:
+            res = solve_viscoelastic_modes(assemble(model), ViscoelasticMaterial(kernel),
+                                           freezing, count=args.count)
+        finally:
+            for w in caught:
+                if issubclass(w.category, InadmissibleMaterialWarning):
+                    print(f"wheelset modes: warning: {w.message} (frequency-domain results "
+                          "only)", file=sys.stderr)
+    if args.json:
+        out = res.to_dict()
+        out["model"] = model.name
+        print(json.dumps(out, indent=2))
+    else:
+        wf = freezing.fixed_frequency
+        how = f"fixed ω_f = {wf:g} rad/s" if wf is not None else "each mode frozen at its own ω_R"
+        print(f"Complex natural frequencies of '{model.name}' (non-rotating, viscoelastic: "
+              f"A = {kernel.A:g}, α = {kernel.alpha:g}, β = {kernel.beta:g}, "
+              f"Γ* = {res.gamma_star:.4g}; freezing '{freezing.strategy}': {how})")
+        print(res.table())
+    return 0
+
+
+def _figure_damping_vs_A(args, out) -> dict:
+    """Fig. 2: D_v versus A, both freezing strategies; CSV and PNG."""
+    from .assembly import assemble
+    from .viscoelastic_sweep import damping_vs_viscosity
+
+    sweep = damping_vs_viscosity(assemble(_load(args)))
+    csv_path, png_path = out / "fig2_damping_vs_A.csv", out / "fig2_damping_vs_A.png"
+    sweep.to_csv(csv_path)
+    sweep.plot(png_path)
+    lin = {s: dict(zip(sweep.labels, map(float, sweep.linearity(s)))) for s in sweep.strategies}
+    return {"csv": str(csv_path), "png": str(png_path), "max_deviation_from_line": lin}
+
+
+#: ``wheelset figure NAME``: name -> function(args, out_dir) returning what was written.
+FIGURES = {"damping-vs-A": _figure_damping_vs_A}
+
+
+def cmd_figure(args) -> int:
+    from pathlib import Path
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise WheelsetError([f"--out = {args.out!r}: exists and is not a directory"],
+                            "invalid output directory")
+    out.mkdir(parents=True, exist_ok=True)
+    info = FIGURES[args.name](args, out)
+    if args.json:
+        print(json.dumps({"figure": args.name, **info}, indent=2))
+    else:
+        for k, v in info.items():
+            print(f"{k}: {v}")
     return 0
 
 
@@ -47,7 +136,23 @@ def build_parser() -> argparse.ArgumentParser:
     m = sub.add_parser("modes", help="natural frequencies, mode kinds and planes")
     common(m)
     m.add_argument("--count", type=int, default=12, metavar="N", help="number of modes (default 12)")
+    m.add_argument("--viscoelastic", action="store_true",
+                   help="complex frequencies with the Boltzmann-Volterra material (eqs 16-19)")
+    m.add_argument("--A", type=float, metavar="A", help="kernel viscosity parameter (default 0.35)")
+    m.add_argument("--alpha", type=float, metavar="ALPHA",
+                   help="kernel singularity parameter in (0, 1) (default 0.4)")
+    m.add_argument("--beta", type=float, metavar="BETA", help="kernel damping parameter [1/s] (default 0.05)")
+    m.add_argument("--freezing", choices=("paper", "fixed", "per-mode"),
+                   help="freezing strategy (default paper; fixed if --freezing-frequency is given)")
+    m.add_argument("--freezing-frequency", type=float, metavar="RAD_S",
+                   help="freezing frequency of the fixed strategy [rad/s]")
     m.set_defaults(func=cmd_modes)
+
+    f = sub.add_parser("figure", help="write a figure of the paper as CSV and PNG")
+    f.add_argument("name", choices=sorted(FIGURES), help="which figure")
+    common(f)
+    f.add_argument("--out", default=".", metavar="DIR", help="output directory (default: current)")
+    f.set_defaults(func=cmd_figure)
     return p
 
 
@@ -56,8 +161,11 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if getattr(args, "count", 1) is not None and getattr(args, "count", 1) < 1:
         parser.error(f"--count = {args.count}: must be an integer >= 1")
+    from ._threads import blas_threads
+
     try:
-        return args.func(args)
+        with blas_threads(1):
+            return args.func(args)
     except WheelsetError as exc:
         print(f"wheelset {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -262,6 +262,9 @@ class ViscoelasticMaterial:
         out, problems = [], []
         for name, k in (("E", self.kernel_E), ("G", self.shear_kernel)):
             f = complex(k.modulus_factor(omega))
+            if name == "G" and self.kernel_G is None:  # same kernel: same factor, same verdict
+                out.append(f)
+                break
             if f.real <= 0.0:
                 problems.append(
                     f"Re({name}*/{name}) = 1 − Γc(ω) = {f.real:.6g} at the freezing frequency "
