@@ -1,6 +1,14 @@
 import numpy as np
 import pytest
 
+from wheelset_model._threads import blas_threads
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _single_threaded_blas():
+    with blas_threads(1):
+        yield
+
 from wheelset_model import Bearing, Disc, Material, Segment, Wheelset
 
 

@@ -101,21 +101,32 @@ class ModalResult:
         return "\n".join(lines)
 
 
-def _separate_planes(M: np.ndarray, lam: np.ndarray, Q: np.ndarray) -> np.ndarray:
-    """Within each degenerate cluster, rotate the basis so that each vector is, as far as
-    possible, in one bending plane (eigh returns an arbitrary basis of a double root)."""
+def separate_planes(M: np.ndarray, lam: np.ndarray, Q: np.ndarray, n_dof: int | None = None,
+                    tol: float = CLUSTER_TOLERANCE) -> np.ndarray:
+    """Within each cluster of equal eigenvalues, rotate the eigenvectors so that each
+    is, as far as possible, in one bending plane (a solver returns an arbitrary basis of
+    a double root).  ``lam`` may be complex; ``Q`` holds eigenvectors as columns whose
+    first ``n_dof`` rows (default: all) are displacements.  Returns a new array.
+    """
+    n = M.shape[0] if n_dof is None else n_dof
+    Q = Q.copy()
     vert = np.isin(np.arange(M.shape[0]) % NDOF, _GROUPS["vertical"])
     Mv = M[np.ix_(vert, vert)]
-    i = 0
-    while i < len(lam):
-        j = i + 1
-        while j < len(lam) and abs(lam[j] - lam[i]) <= CLUSTER_TOLERANCE * max(abs(lam[i]), 1.0):
-            j += 1
-        if j - i > 1:
-            B = Q[:, i:j]
-            _, V = np.linalg.eigh(B[vert].T @ Mv @ B[vert])
-            Q[:, i:j] = B @ V[:, ::-1]  # vertical-most first
-        i = j
+    rows = np.arange(Q.shape[0])
+    disp = rows[(rows >= Q.shape[0] - n)] if Q.shape[0] != n else rows
+    idx = disp[vert]
+    done = np.zeros(len(lam), bool)
+    for i in range(len(lam)):
+        if done[i]:
+            continue
+        members = np.where(~done & (np.abs(lam - lam[i]) <= tol * max(abs(lam[i]), 1.0)))[0]
+        done[members] = True
+        if len(members) > 1:
+            B = Q[:, members]
+            Bv, Bd = B[idx], B[disp]
+            # generalised: vertical kinetic energy over total, so non-orthonormal bases work
+            _, V = sla.eigh(Bv.conj().T @ Mv @ Bv, Bd.conj().T @ M @ Bd)
+            Q[:, members] = B @ V[:, ::-1]  # vertical-most first
     return Q
 
 
@@ -146,7 +157,7 @@ def solve_modes(matrices: SystemMatrices, count: int | None = None) -> ModalResu
     # two extra modes so that a degenerate pair is never cut at the end of the list
     sub = None if count is None or count + 2 >= n else [0, count + 1]
     lam, Q = sla.eigh(K, M, subset_by_index=sub)
-    Q = _separate_planes(M, lam, Q)
+    Q = separate_planes(M, lam, Q)
     if count is not None:
         lam, Q = lam[:count], Q[:, :count]
     modes = []

@@ -1,0 +1,278 @@
+"""Wheelset on the rail: operating point, contact parameters, adhesion damping (eq 28),
+Rayleigh damping and the second-order system of eq 31.
+
+Presets
+-------
+``paper``
+    Reproduces Table 2 (see ``docs/rail.md`` for the evidence behind each choice):
+    N0 = 100 kN, ρ_ad = 0.005, Rayleigh a = 0, b = 2e-4 s, the longitudinal
+    adhesion term b11 acting on the torsion DOF φ only (``r²·b11``), no lateral,
+    spin or vertical contact terms, no gyroscopic or spin-softening terms.
+``full``
+    Every term on: eq 28 taken whole (b11 on w and φ, Kalker's b22, b23, b33 from a
+    Hertz ellipse, the vertical b_R, k_R, m_R), gyroscopic ω0·G and spin softening
+    ω0²·Kd (eq 12).  The default for users.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .adhesion import AdhesionLaw, adhesion_coefficient, adhesion_slope
+from .assembly import SystemMatrices
+from .contact import CreepCoefficients, creep_coefficients, hertz_contact
+from .errors import WheelsetError
+from .units import KMH_PER_MS
+
+#: Lowest vehicle speed accepted [m/s] (1 km/h).  The creep damping b_ij = f_ij/v
+#: grows without bound as v -> 0: the linear creep theory does not hold at standstill.
+MIN_SPEED = 1.0 / KMH_PER_MS
+
+LONGITUDINAL_MODES = ("torsion", "eq28", "off")
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """Steady running state.
+
+    Attributes
+    ----------
+    slip : float
+        Longitudinal relative slip s0 of both wheels (eq 24) [1], |s0| < 1.
+    speed : float
+        Vehicle speed v [m/s], >= :data:`MIN_SPEED`.
+    """
+
+    slip: float
+    speed: float
+
+    def validate(self) -> list[str]:
+        p = []
+        s, v = self.slip, self.speed
+        if not (isinstance(s, (int, float)) and math.isfinite(s) and abs(s) < 1):
+            p.append(f"s0 = {s!r}: must be a finite number with |s0| < 1")
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= MIN_SPEED):
+            p.append(f"v = {v!r} m/s: must be a finite number >= {MIN_SPEED:.6g} m/s (1 km/h); "
+                     "b_ij = f_ij/v is unbounded at standstill")
+        return p
+
+    def check(self) -> "OperatingPoint":
+        p = self.validate()
+        if p:
+            raise WheelsetError(p, "operating point")
+        return self
+
+    @property
+    def speed_kmh(self) -> float:
+        return self.speed * KMH_PER_MS
+
+
+@dataclass(frozen=True)
+class RailParameters:
+    """Contact, damping and model switches of the wheelset–rail model (eqs 20–31).
+
+    Attributes
+    ----------
+    normal_load : float
+        Static wheel load N0 [N] (not given by the paper for Table 2; 100 kN fits it).
+    adhesion : AdhesionLaw
+        μ(s, v) of eqs 20–21 with its ρ_ad.
+    rayleigh_a : float
+        Mass-proportional Rayleigh factor a [1/s] of ``B_s = a·M_s + b·K_s``.
+    rayleigh_b : float
+        Stiffness-proportional Rayleigh factor b [s].
+    rail_crown_radius : float
+        Transverse radius of the rail head for the Hertz ellipse [m] (UIC 60: 0.3).
+    creep : CreepCoefficients or None
+        Kalker's f_ij given directly; ``None`` computes them from the Hertz ellipse.
+    longitudinal : str
+        ``"torsion"``: b11 on φ only (paper preset); ``"eq28"``: b11 on w and φ as in
+        eq 28; ``"off"``.
+    lateral : bool
+        Lateral creep and spin terms b22, b23, b33 of eq 28.
+    vertical : bool
+        Vertical rail terms b_R, k_R, m_R of eq 28.
+    rail_damping, rail_stiffness, rail_mass : float or None
+        b_R [N·s/m], k_R [N/m], m_R [kg].  ``rail_stiffness=None`` takes the
+        linearised Hertz contact stiffness 1.5·N0/δ.
+    gyroscopic : bool
+        ω0·G of eq 12.
+    spin_softening : bool
+        −ω0²·Kd of eq 12.
+    name : str
+        Preset label.
+    """
+
+    normal_load: float = 1.0e5
+    adhesion: AdhesionLaw = field(default_factory=lambda: AdhesionLaw(rho=0.005))
+    rayleigh_a: float = 0.0
+    rayleigh_b: float = 2.0e-4
+    rail_crown_radius: float = 0.3
+    creep: CreepCoefficients | None = None
+    longitudinal: str = "eq28"
+    lateral: bool = True
+    vertical: bool = True
+    rail_damping: float = 0.0
+    rail_stiffness: float | None = None
+    rail_mass: float = 0.0
+    gyroscopic: bool = True
+    spin_softening: bool = True
+    name: str = "full"
+
+    def validate(self) -> list[str]:
+        p = self.adhesion.validate()
+        N0 = self.normal_load
+        if not (isinstance(N0, (int, float)) and math.isfinite(N0) and N0 >= 0):
+            p.append(f"N0 = {N0!r} N: must be a finite number >= 0")
+        for k in ("rayleigh_a", "rayleigh_b", "rail_damping", "rail_mass"):
+            v = getattr(self, k)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                p.append(f"{k} = {v!r}: must be a finite number >= 0")
+        if self.rail_stiffness is not None and not (math.isfinite(self.rail_stiffness)
+                                                    and self.rail_stiffness >= 0):
+            p.append(f"rail_stiffness = {self.rail_stiffness!r}: must be >= 0 or None (Hertz)")
+        if not (math.isfinite(self.rail_crown_radius) and self.rail_crown_radius > 0):
+            p.append(f"rail_crown_radius = {self.rail_crown_radius!r} m: must be > 0")
+        if self.longitudinal not in LONGITUDINAL_MODES:
+            p.append(f"longitudinal = {self.longitudinal!r}: must be one of {LONGITUDINAL_MODES}")
+        if self.creep is not None:
+            p += self.creep.validate()
+        return p
+
+    def check(self) -> "RailParameters":
+        p = self.validate()
+        if p:
+            raise WheelsetError(p, "rail parameters")
+        return self
+
+    def replace(self, **changes) -> "RailParameters":
+        """Copy with some fields changed (``rho`` changes the adhesion law's ρ_ad)."""
+        if "rho" in changes:
+            changes["adhesion"] = self.adhesion.with_rho(changes.pop("rho"))
+        return replace(self, **changes).check()
+
+
+PRESETS = {
+    "paper": RailParameters(longitudinal="torsion", lateral=False, vertical=False,
+                            gyroscopic=False, spin_softening=False, name="paper"),
+    "full": RailParameters(),
+}
+
+
+def rail_preset(name: str, **changes) -> RailParameters:
+    """A named preset (``paper`` or ``full``), optionally with fields changed."""
+    if name not in PRESETS:
+        raise WheelsetError([f"preset = {name!r}: must be one of {sorted(PRESETS)}"], "rail model")
+    return PRESETS[name].replace(**changes) if changes else PRESETS[name]
+
+
+def adhesion_node_matrix(b11, b22, b23, b33, bR, r, longitudinal="eq28"):
+    """Adhesion damping matrix ``B_i,ad`` of one wheel node, eq 28 [N·s/m, N·s, N·m·s].
+
+    DOF order ``[u, v, w, phi, theta, psi]``.  ``longitudinal="torsion"`` keeps only the
+    ``r²·b11`` entry on φ (the paper-preset interpretation, ``docs/rail.md``).
+    """
+    B = np.zeros((6, 6))
+    if longitudinal == "eq28":
+        B[2, 2], B[2, 3], B[3, 2], B[3, 3] = b11, -r * b11, -r * b11, r * r * b11
+    elif longitudinal == "torsion":
+        B[3, 3] = r * r * b11
+    B[0, 0], B[0, 4], B[0, 5] = b22, b23, r * b22
+    B[1, 1] = bR
+    B[4, 0], B[4, 4], B[4, 5] = -b23, b33, -r * b23
+    B[5, 0], B[5, 4], B[5, 5] = r * b22, r * b23, r * r * b22
+    return B
+
+
+def rayleigh_damping(M: np.ndarray, K: np.ndarray, a: float, b: float) -> np.ndarray:
+    """Rayleigh damping ``B_s = a·M_s + b·K_s`` (before eq 32).
+
+    Parameters
+    ----------
+    M, K : ndarray
+        Shaft mass [kg] and stiffness [N/m] (complex K gives a complex B).
+    a : float
+        Mass factor [1/s].
+    b : float
+        Stiffness factor [s].
+    """
+    return a * M + b * K
+
+
+@dataclass(frozen=True)
+class ContactTerms:
+    """Per-wheel coefficients at an operating point (SI forms of eqs 24, 27).
+
+    ``mu0`` [1], ``slope`` dμ/ds [1], ``b11 = N0·slope/v`` [N·s/m],
+    ``b22 = f22/v`` [N·s/m], ``b23 = f23/v`` [N·s], ``b33 = f33/v`` [N·m²·s],
+    ``bR`` [N·s/m], ``kR`` [N/m], ``mR`` [kg], wheel spin ``omega0 = v/r`` [rad/s].
+    """
+
+    mu0: float
+    slope: float
+    b11: float
+    b22: float
+    b23: float
+    b33: float
+    bR: float
+    kR: float
+    mR: float
+    omega0: float
+
+
+def creep_for(matrices: SystemMatrices, params: RailParameters) -> CreepCoefficients:
+    """Kalker f_ij of ``params`` (given, or from the Hertz ellipse of the first wheel)."""
+    if params.creep is not None:
+        return params.creep
+    mat = matrices.model.material
+    r = matrices.model.discs[0].wheel_radius
+    h = hertz_contact(max(params.normal_load, 1e-9), r, params.rail_crown_radius, mat.E, mat.poisson)
+    return creep_coefficients(h, mat.G, mat.poisson)
+
+
+def contact_terms(matrices: SystemMatrices, params: RailParameters, op: OperatingPoint,
+                  creep: CreepCoefficients | None = None) -> ContactTerms:
+    """Evaluate the contact coefficients of eqs 24–28 at ``op``."""
+    op.check()
+    v = op.speed
+    r = matrices.model.discs[0].wheel_radius
+    law = params.adhesion
+    slope = float(adhesion_slope(op.slip, v, law))
+    b11 = params.normal_load * slope / v if params.longitudinal != "off" else 0.0
+    if params.lateral:
+        c = creep if creep is not None else creep_for(matrices, params)
+        b22, b23, b33 = c.f22 / v, c.f23 / v, c.f33 / v
+    else:
+        b22 = b23 = b33 = 0.0
+    if params.vertical:
+        mat = matrices.model.material
+        kR = params.rail_stiffness
+        if kR is None:
+            kR = hertz_contact(max(params.normal_load, 1e-9), r, params.rail_crown_radius,
+                               mat.E, mat.poisson).stiffness
+        bR, mR = params.rail_damping, params.rail_mass
+    else:
+        bR = kR = mR = 0.0
+    return ContactTerms(float(adhesion_coefficient(op.slip, v, law)), slope, b11, b22, b23, b33,
+                        bR, float(kR), mR, v / r)
+
+
+def second_order_system(matrices: SystemMatrices, params: RailParameters, op: OperatingPoint,
+                        e_factor: complex = 1.0, g_factor: complex = 1.0,
+                        creep: CreepCoefficients | None = None):
+    """Matrices ``(M̄, B, K, terms)`` of eq 31 at ``op`` (full size).
+
+    ``B = B_ad + B_s (+ ω0 G)``, ``K = K_s + K_B (+ k_R) (− ω0² Kd)``; ``e_factor``,
+    ``g_factor`` are complex-modulus ratios E*/E, G*/G (eq 6); the Rayleigh term uses
+    the same complex shaft stiffness.
+    """
+    from .statespace import AffineModel
+
+    params.check()
+    terms = contact_terms(matrices, params, op, creep)
+    M, B, K = AffineModel.from_matrices(matrices, params.longitudinal).system(
+        terms, params, e_factor, g_factor)
+    return M, B, K, terms

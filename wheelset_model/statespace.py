@@ -1,0 +1,151 @@
+"""First-order (state-space) form of eq 31 (eqs 32–33) and its affine parameter structure.
+
+Across operating points only the contact coefficients (b11, b22, b23, b33, b_R, k_R,
+m_R), the wheel spin ω0 and the complex-modulus factors change.  Every matrix of
+eq 31 is an affine combination of fixed matrices with those scalars as weights:
+
+    M̄ = M + m_R·P_M
+    B  = a·M_s + b·(e·K_E + g·K_G) + Σ_k b_k·P_k + ω0·G
+    K  = e·K_E + g·K_G + K_B + k_R·P_K − ω0²·Kd
+
+:class:`AffineModel` keeps those pieces, full or projected on a modal basis
+(:meth:`AffineModel.project`), so sweeps and the FMU rebuild a point cheaply.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+import scipy.linalg as sla
+
+from .assembly import SystemMatrices
+from .rail import (ContactTerms, RailParameters, adhesion_node_matrix)
+
+_CONTACT_KEYS = ("b11", "b22", "b23", "b33", "bR")
+
+
+@dataclass(frozen=True)
+class AffineModel:
+    """Pieces of eq 31 (see module docstring); all square, same size (full or reduced)."""
+
+    M: np.ndarray
+    P_M: np.ndarray
+    M_s: np.ndarray
+    K_E: np.ndarray
+    K_G: np.ndarray
+    K_B: np.ndarray
+    P_K: np.ndarray
+    G: np.ndarray
+    Kd: np.ndarray
+    P_b11: np.ndarray
+    P_b22: np.ndarray
+    P_b23: np.ndarray
+    P_b33: np.ndarray
+    P_bR: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.M.shape[0]
+
+    @classmethod
+    def from_matrices(cls, matrices: SystemMatrices, longitudinal: str = "eq28") -> "AffineModel":
+        """Split the assembled model; ``longitudinal`` as in :class:`RailParameters`."""
+        n = matrices.n_dof
+        unit = {k: np.zeros((n, n)) for k in _CONTACT_KEYS}
+        P_M, P_K = np.zeros((n, n)), np.zeros((n, n))
+        for d, node in zip(matrices.model.discs, matrices.mesh.disc_nodes):
+            sl = slice(6 * node, 6 * node + 6)
+            for k in _CONTACT_KEYS:
+                args = {kk: (1.0 if kk == k else 0.0) for kk in _CONTACT_KEYS}
+                unit[k][sl, sl] += adhesion_node_matrix(**args, r=d.wheel_radius,
+                                                        longitudinal=longitudinal)
+            P_M[6 * node + 1, 6 * node + 1] += 1.0
+            P_K[6 * node + 1, 6 * node + 1] += 1.0
+        return cls(M=matrices.M, P_M=P_M, M_s=matrices.M_shaft, K_E=matrices.K_E,
+                   K_G=matrices.K_G, K_B=matrices.K_B, P_K=P_K, G=matrices.G, Kd=matrices.Kd,
+                   **{f"P_{k}": unit[k] for k in _CONTACT_KEYS})
+
+    def project(self, basis: np.ndarray) -> "AffineModel":
+        """Galerkin projection ``Φᵀ X Φ`` of every piece on the columns of ``basis``."""
+        return AffineModel(**{f.name: basis.T @ getattr(self, f.name) @ basis
+                              for f in fields(self)})
+
+    def system(self, terms: ContactTerms, params: RailParameters,
+               e_factor: complex = 1.0, g_factor: complex = 1.0):
+        """``(M̄, B, K)`` of eq 31 for the contact ``terms`` and switches of ``params``."""
+        Ks = e_factor * self.K_E + g_factor * self.K_G
+        M = self.M + terms.mR * self.P_M
+        B = params.rayleigh_a * self.M_s + params.rayleigh_b * Ks
+        for k in _CONTACT_KEYS:
+            c = getattr(terms, k)
+            if c:
+                B = B + c * getattr(self, f"P_{k}")
+        K = Ks + self.K_B + terms.kR * self.P_K
+        if params.gyroscopic:
+            B = B + terms.omega0 * self.G
+        if params.spin_softening:
+            K = K - terms.omega0**2 * self.Kd
+        return M, B, K
+
+
+def first_order(M: np.ndarray, B: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """State matrix for ``u = [q̇; q]`` (eqs 32–33): ``u̇ = [[−M⁻¹B, −M⁻¹K], [I, 0]] u``.
+
+    Equivalent to the paper's pencil ``λ S + A`` with S = [[0, M], [M, B]] and
+    A = [[−M, 0], [0, K]], but as a standard eigenproblem.
+    """
+    n = M.shape[0]
+    cho = sla.cho_factor(M) if np.isrealobj(M) else None
+    solve = (lambda X: sla.cho_solve(cho, X)) if cho else (lambda X: np.linalg.solve(M, X))
+    top = -solve(np.hstack([B, K]))
+    dtype = np.result_type(top, float)
+    A = np.zeros((2 * n, 2 * n), dtype)
+    A[:n] = top
+    A[n:, :n] = np.eye(n)
+    return A
+
+
+def ritz_basis(matrices: SystemMatrices, modes: int = 20, static: bool = True) -> np.ndarray:
+    """M-orthonormal reduction basis: the lowest undamped modes of ``(K_s + K_B, M)``
+    enriched with static correction shapes.
+
+    The contact terms act at the wheel nodes and the Rayleigh term ``b·K_s`` leaves
+    out the (very stiff) bearings, so both couple the kept modes to high ones; plain
+    modal truncation converges slowly (1.5e-5 relative on the Table 2 poles even
+    with 80 modes).  Adding the static deformation shapes for unit loads on every
+    wheel DOF and on the bearing DOFs (u, v, w), then a Rayleigh–Ritz step, gives
+    1e-7 with 20 modes (``docs/performance.md``).
+
+    Parameters
+    ----------
+    matrices : SystemMatrices
+    modes : int
+        Number of undamped modes.
+    static : bool
+        Add the static correction shapes.
+
+    Returns
+    -------
+    ndarray, shape (n_dof, modes [+ 6·wheels + 3·bearings])
+        Columns M-orthonormal, ordered by Ritz frequency.
+    """
+    K = matrices.K_E + matrices.K_G + matrices.K_B
+    M = matrices.M
+    n = M.shape[0]
+    modes = min(modes, n)
+    _, Phi = sla.eigh(K, M, subset_by_index=[0, modes - 1])
+    if not static or modes == n:
+        return Phi
+    mesh = matrices.mesh
+    dofs = [6 * j + k for j in mesh.disc_nodes for k in range(6)]
+    dofs += [6 * j + k for j in mesh.bearing_nodes for k in range(3)]
+    F = np.zeros((n, len(dofs)))
+    F[dofs, np.arange(len(dofs))] = 1.0
+    # small mass shift: K is singular (free rotation); the shift only regularises
+    shift = (2 * np.pi * 1.0) ** 2
+    X = sla.solve(K + shift * M, F, assume_a="pos")
+    X -= Phi @ (Phi.T @ (M @ X))
+    Bm = np.hstack([Phi, X])
+    _, V = sla.eigh(Bm.T @ K @ Bm, Bm.T @ M @ Bm)
+    return Bm @ V
