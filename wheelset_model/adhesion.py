@@ -144,15 +144,22 @@ def adhesion_slope(slip, speed, law: AdhesionLaw = ADHESION_PRESETS["paper"]):
 
 
 def peak_slip(speed: float, law: AdhesionLaw = ADHESION_PRESETS["paper"]) -> float:
-    """Slip s > 0 of maximum adhesion at ``speed`` [m/s] (root of dμ/ds, bracketed) [1].
+    """Slip s > 0 of the first maximum of adhesion at ``speed`` [m/s] [1]: the first sign
+    change of dμ/ds on a logarithmic grid, refined with Brent's method.
 
     Raises
     ------
     WheelsetError
         When μ has no maximum below s = 1 (very poor adhesion, see the paper).
     """
-    lo, hi = 1e-9, 1.0
-    if adhesion_slope(hi, speed, law) > 0:
+    grid = np.geomspace(1e-6, 1.0, 2001)
+    d = adhesion_slope(grid, speed, law)
+    neg = np.nonzero(d <= 0)[0]
+    if len(neg) == 0:
         raise WheelsetError([f"speed = {speed!r} m/s: adhesion has no maximum for 0 < s < 1"],
                             "adhesion law")
-    return float(brentq(lambda s: adhesion_slope(s, speed, law), lo, hi, xtol=1e-14, rtol=1e-12))
+    k = int(neg[0])
+    if k == 0:
+        return float(grid[0])
+    return float(brentq(lambda s: adhesion_slope(s, speed, law), grid[k - 1], grid[k],
+                        xtol=1e-15, rtol=1e-13))

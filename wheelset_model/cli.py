@@ -148,6 +148,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="freezing frequency of the fixed strategy [rad/s]")
     m.set_defaults(func=cmd_modes)
 
+    from .cli_rail import register
+
+    FIGURES.update(register(sub, common))
     f = sub.add_parser("figure", help="write a figure of the paper as CSV and PNG")
     f.add_argument("name", choices=sorted(FIGURES), help="which figure")
     common(f)

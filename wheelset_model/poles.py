@@ -62,8 +62,8 @@ class Pole:
         return TWO_PI * complex(self.real_hz, self.imag_hz)
 
     def to_dict(self) -> dict:
-        return {"real_hz": self.real_hz, "imag_hz": self.imag_hz, "damping": self.damping,
-                "kind": self.kind, "plane": self.plane}
+        return {"real_hz": float(self.real_hz), "imag_hz": float(self.imag_hz),
+                "damping": float(self.damping), "kind": self.kind, "plane": self.plane}
 
 
 @dataclass(frozen=True)
@@ -86,8 +86,9 @@ class PoleResult:
         return {"preset": self.preset, "s0": self.operating_point.slip,
                 "speed_kmh": self.operating_point.speed_kmh,
                 "speed_m_s": self.operating_point.speed,
-                "poles": [p.to_dict() for p in ps], "stable": self.stable,
-                "max_pole_real": self.max_real, "max_pole_real_hz": self.max_real / TWO_PI}
+                "poles": [p.to_dict() for p in ps], "stable": bool(self.stable),
+                "max_pole_real": float(self.max_real),
+                "max_pole_real_hz": float(self.max_real / TWO_PI)}
 
     def to_json(self, count: int | None = None) -> str:
         return json.dumps(self.to_dict(count), indent=2)
@@ -142,7 +143,7 @@ def _pole_list(lam, vecs, M, K, n_dof):
 def stability_margin(lam: np.ndarray) -> tuple[float, bool]:
     """Largest Re λ [1/s] and the stable verdict (see :class:`PoleResult`)."""
     mr = float(lam.real.max())
-    return mr, mr <= STABILITY_TOLERANCE * max(np.abs(lam).max(), 1.0)
+    return mr, bool(mr <= STABILITY_TOLERANCE * max(np.abs(lam).max(), 1.0))
 
 
 def solve_poles(matrices: SystemMatrices, params: RailParameters, op: OperatingPoint,

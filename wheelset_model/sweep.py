@@ -164,6 +164,7 @@ class TrackedPoles:
     kinds: tuple[str, ...]
     planes: tuple[str, ...]
     label: str
+    mac_min: np.ndarray | None = None  #: smallest MAC between neighbours, per branch
 
     def to_csv(self) -> str:
         head = [self.label] + [f"{k}{i + 1}_re_hz,{k}{i + 1}_im_hz"
@@ -193,15 +194,18 @@ def track_poles(results: list[PoleResult], parameter, label: str, count: int = 8
     first = first[:count]
     prev = prev[:, :count]
     vals = [[complex(p.real_hz, p.imag_hz) for p in first]]
+    mac_min = np.ones(len(first))
     for r in results[1:]:
         ps, shapes = pick(r)
         m = mac(prev, shapes)
         rows, cols = linear_sum_assignment(-m)
         order = cols[np.argsort(rows)]
+        mac_min = np.minimum(mac_min, m[np.arange(len(order)), order])
         vals.append([complex(ps[c].real_hz, ps[c].imag_hz) for c in order])
         prev = shapes[:, order]
     return TrackedPoles(np.asarray(parameter, float), np.array(vals),
-                        tuple(p.kind for p in first), tuple(p.plane for p in first), label)
+                        tuple(p.kind for p in first), tuple(p.plane for p in first), label,
+                        mac_min)
 
 
 def campbell(matrices, params, speeds, modes: int = 20, slip: float = 0.009, count: int = 8):

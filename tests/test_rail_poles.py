@@ -1,0 +1,174 @@
+"""Wheelset on the rail: eq 28, Table 2 (paper preset), the full model, reduction, sweeps, CLI."""
+
+import json
+
+import numpy as np
+import pytest
+
+from wheelset_model import WheelsetError
+from wheelset_model.cli import main
+from wheelset_model.poles import TABLE2, ReducedRailModel, solve_poles
+from wheelset_model.rail import OperatingPoint, adhesion_node_matrix, rail_preset
+from wheelset_model.sweep import (campbell, critical_slip, root_locus_slip, stability_map,
+                                  torsion_pole)
+from wheelset_model.units import kmh_to_ms
+
+V40 = kmh_to_ms(40)
+
+
+@pytest.fixture(scope="module")
+def paper_poles(default_matrices):
+    return {s0: solve_poles(default_matrices, rail_preset("paper"), OperatingPoint(s0, V40))
+            for s0 in (0.009, 0.014)}
+
+
+@pytest.fixture(scope="module")
+def full_poles(default_matrices):
+    return {s0: solve_poles(default_matrices, rail_preset("full"), OperatingPoint(s0, V40))
+            for s0 in (0.009, 0.014)}
+
+
+def test_eq28_matrix_literal():
+    b11, b22, b23, b33, bR, r = 2.0, 3.0, 5.0, 7.0, 11.0, 0.5
+    B = adhesion_node_matrix(b11, b22, b23, b33, bR, r)
+    expected = np.array([
+        [b22, 0, 0, 0, b23, r * b22],
+        [0, bR, 0, 0, 0, 0],
+        [0, 0, b11, -r * b11, 0, 0],
+        [0, 0, -r * b11, r * r * b11, 0, 0],
+        [-b23, 0, 0, 0, b33, -r * b23],
+        [r * b22, 0, 0, 0, r * b23, r * r * b22],
+    ])
+    np.testing.assert_array_equal(B, expected)
+    T = adhesion_node_matrix(b11, 0, 0, 0, 0, r, longitudinal="torsion")
+    assert T[3, 3] == r * r * b11 and np.count_nonzero(T) == 1
+
+
+def test_rayleigh_bending_rows_follow_closed_form(paper_poles):
+    """With B_s = b·K_s and a ≈ rigid support, an elastic mode at f has Re λ/2π = −π b f²."""
+    p = paper_poles[0.009].poles
+    bend = [x for x in p if x.kind == "bending"][:2]
+    f = np.hypot(bend[0].real_hz, bend[0].imag_hz)
+    assert bend[0].real_hz == pytest.approx(-np.pi * 2e-4 * f**2, rel=2e-3)
+
+
+@pytest.mark.parametrize("s0", [0.009, 0.014])
+def test_table2_paper_preset(paper_poles, s0):
+    res = paper_poles[s0]
+    ours = [p for p in res.poles if p.kind != "rigid"][:7]
+    paper = [row for row in TABLE2[s0] if row[0] != "rigid"]
+    for p, (kind, re, im) in zip(ours, paper):
+        assert p.kind == kind
+        assert p.imag_hz == pytest.approx(im, rel=1e-2)
+        assert abs(p.real_hz - re) < 0.5
+    assert res.poles[0].kind == "rigid" and abs(res.poles[0].real_hz) < 1e-6  # row 1
+    assert res.stable is (s0 == 0.009)
+
+
+def test_slip_runaway_pole(paper_poles):
+    """Under adhesion the free rotation gets a real pole: stable before the peak, unstable after."""
+    r9 = [p for p in paper_poles[0.009].poles if p.kind == "rigid" and abs(p.real_hz) > 1e-3]
+    r14 = [p for p in paper_poles[0.014].poles if p.kind == "rigid" and abs(p.real_hz) > 1e-3]
+    assert len(r9) == len(r14) == 1
+    assert -30 < r9[0].real_hz < -20 and 5 < r14[0].real_hz < 12
+
+
+def test_full_model_differs_as_documented(full_poles, paper_poles):
+    f9, p9 = full_poles[0.009], paper_poles[0.009]
+    bend = [p for p in f9.poles if p.kind == "bending"]
+    # the lateral creep couples the planes: the first pair is split (one member overdamped)
+    first = [p for p in bend if 50 < p.imag_hz < 65]
+    assert len(first) == 1
+    assert torsion_pole(f9).real_hz < 0 and torsion_pole(full_poles[0.014]).real_hz > 0
+    assert full_poles[0.014].stable is False and f9.stable is True
+
+
+def test_reduced_model_matches_full_to_1e6(default_matrices, paper_poles, full_poles):
+    for preset, ref in (("paper", paper_poles), ("full", full_poles)):
+        red = ReducedRailModel(default_matrices, rail_preset(preset))
+        for s0 in (0.009, 0.014):
+            a = [p.value for p in ref[s0].poles[:10]]
+            b = [p.value for p in red.solve(OperatingPoint(s0, V40)).poles[:10]]
+            for x, y in zip(a, b):
+                if abs(x) > 1e-3:  # λ = 0: round-off only
+                    assert abs(x - y) / abs(x) < 1e-6, (preset, s0, x, y)
+
+
+def test_critical_slip_brackets_table2(default_matrices):
+    red = ReducedRailModel(default_matrices, rail_preset("paper"))
+    s = critical_slip(red, V40)
+    assert 0.009 < s < 0.014
+    assert abs(torsion_pole(red.solve(OperatingPoint(s, V40))).real_hz) < 1e-8
+    # and it is not a grid read-off: moving 1e-6 either side flips the sign
+    assert torsion_pole(red.solve(OperatingPoint(s - 1e-6, V40))).real_hz < 0
+    assert torsion_pole(red.solve(OperatingPoint(s + 1e-6, V40))).real_hz > 0
+
+
+def test_stability_map_agrees_with_direct_solution(default_matrices):
+    slips = np.array([0.005, 0.009, 0.014, 0.02])
+    speeds = kmh_to_ms(np.array([40.0, 120.0]))
+    smap = stability_map(default_matrices, rail_preset("paper"), slips, speeds)
+    assert smap.max_real.shape == (2, 4)
+    direct = solve_poles(default_matrices, rail_preset("paper"), OperatingPoint(0.014, V40))
+    assert smap.max_real[0, 2] == pytest.approx(direct.max_real, rel=1e-6)
+    assert smap.stable[0, 1] and not smap.stable[0, 2]
+
+
+def test_campbell_tracks_by_shape_through_crossings(default_matrices):
+    tr = campbell(default_matrices, rail_preset("full"), kmh_to_ms(np.linspace(20, 200, 19)))
+    assert tr.values.shape == (19, 8)
+    assert tr.kinds[1] == "torsion"
+    # each branch keeps its shape from speed to speed ...
+    assert tr.mac_min.min() > 0.9
+    # ... while branches cross: the order by frequency is not the same at both ends
+    assert list(np.argsort(tr.values[0].imag)) != list(np.argsort(tr.values[-1].imag))
+
+
+def test_root_locus_torsion_crosses_zero(default_matrices):
+    tr = root_locus_slip(default_matrices, rail_preset("paper"), np.linspace(0.009, 0.02, 12), V40)
+    k = tr.kinds.index("torsion")
+    re = tr.values[:, k].real
+    assert re[0] < 0 and re[-1] > 0
+
+
+def test_operating_point_errors():
+    with pytest.raises(WheelsetError) as e:
+        OperatingPoint(1.2, 0.0).check()
+    assert "s0 = 1.2" in str(e.value) and "v = 0.0 m/s" in str(e.value)
+    with pytest.raises(WheelsetError, match="N0 = -1"):
+        rail_preset("paper", normal_load=-1.0)
+    with pytest.raises(WheelsetError, match="preset = 'x'"):
+        rail_preset("x")
+
+
+def test_cli_poles_table2(capsys):
+    for s0, stable in ((0.009, True), (0.014, False)):
+        assert main(["poles", "--s0", str(s0), "--speed-kmh", "40", "--preset", "paper",
+                     "--json"]) == 0
+        out = json.loads(capsys.readouterr().out)
+        assert out["stable"] is stable
+        assert set(out["poles"][0]) >= {"real_hz", "imag_hz", "damping", "kind"}
+        tors = [p for p in out["poles"] if p["kind"] == "torsion"][0]
+        assert tors["imag_hz"] == pytest.approx(78.20 if stable else 80.07, rel=1e-2)
+
+
+def test_cli_bad_input_lists_all(capsys):
+    assert main(["poles", "--s0", "1.5", "--speed-kmh", "-3", "--N0", "-1"]) == 2
+    err = capsys.readouterr().err
+    assert "--speed-kmh = -3.0" in err and "s0 = 1.5" in err and "N0 = -1.0" in err
+    assert main(["poles", "--s0", "nan", "--speed-kmh", "40"]) == 2
+    assert "s0 = nan" in capsys.readouterr().err
+
+
+def test_cli_sweeps_write_files(tmp_path, capsys):
+    assert main(["stability-map", "--preset", "paper", "--s0-range", "0.005", "0.02", "4",
+                 "--speed-range-kmh", "20", "60", "3", "--out", str(tmp_path), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert (tmp_path / "stability_map.csv").read_text().count("\n") == 4
+    assert 0 < info["unstable_fraction"] < 1
+    assert main(["critical-slip", "--preset", "paper", "--speed-range-kmh", "20", "60", "3",
+                 "--out", str(tmp_path), "--json"]) == 0
+    cs = json.loads(capsys.readouterr().out)
+    assert len(cs["critical_slip"]) == 3 and all(0 < s < 0.05 for s in cs["critical_slip"])
+    assert main(["figure", "adhesion", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "fig3_fig4_adhesion.png").stat().st_size > 10_000

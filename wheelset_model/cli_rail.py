@@ -1,0 +1,235 @@
+"""CLI commands of the wheelset–rail model: poles, stability-map, critical-slip,
+campbell, figure adhesion.  Registered by :mod:`wheelset_model.cli`."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .errors import WheelsetError
+
+
+def _params(args):
+    from .rail import rail_preset
+
+    changes = {}
+    if getattr(args, "N0", None) is not None:
+        changes["normal_load"] = args.N0
+    if getattr(args, "rho", None) is not None:
+        changes["rho"] = args.rho
+    if getattr(args, "rayleigh_a", None) is not None:
+        changes["rayleigh_a"] = args.rayleigh_a
+    if getattr(args, "rayleigh_b", None) is not None:
+        changes["rayleigh_b"] = args.rayleigh_b
+    return rail_preset(args.preset, **changes)
+
+
+def _matrices(args):
+    from .assembly import assemble
+    from .modelfile import load_model
+
+    return assemble(load_model(args.model))
+
+
+def _speed(kmh: float, name="--speed-kmh") -> float:
+    from .rail import MIN_SPEED
+    from .units import kmh_to_ms
+
+    if not (np.isfinite(kmh) and kmh_to_ms(kmh) >= MIN_SPEED):
+        raise WheelsetError([f"{name} = {kmh!r}: must be a finite speed >= 1 km/h "
+                             "(creep damping b_ij = f_ij/v is unbounded at standstill)"],
+                            "invalid operating point")
+    return kmh_to_ms(kmh)
+
+
+def _range(vals, name, lo=None, hi=None):
+    a, b, n = vals
+    n = int(n)
+    if not (np.isfinite(a) and np.isfinite(b) and a < b and n >= 2):
+        raise WheelsetError([f"{name} = {a!r} {b!r} {n!r}: need MIN < MAX (finite) and N >= 2"],
+                            "invalid range")
+    return np.linspace(a, b, n)
+
+
+def _out(args) -> Path:
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise WheelsetError([f"--out = {args.out!r}: exists and is not a directory"], "output")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def _note(args, msg):
+    if not (args.json or getattr(args, "quiet", False)):
+        print(msg, file=sys.stderr)
+
+
+def cmd_poles(args) -> int:
+    from .poles import solve_poles
+    from .rail import OperatingPoint
+
+    problems = []
+    try:
+        v = _speed(args.speed_kmh)
+    except WheelsetError as e:
+        problems += e.problems
+        v = None
+    op = OperatingPoint(args.s0, v if v is not None else 1.0)
+    problems += [p for p in op.validate() if p.startswith("s0")]
+    try:
+        params = _params(args)
+    except WheelsetError as e:
+        problems += e.problems
+    if problems:
+        raise WheelsetError(problems, "invalid operating point")
+    res = solve_poles(_matrices(args), params, op)
+    if args.json:
+        print(res.to_json(args.count))
+    else:
+        print(f"Poles λ/2π of the wheelset on the rail, preset '{res.preset}', "
+              f"s0 = {op.slip:g}, v = {op.speed_kmh:g} km/h")
+        print(res.table(args.count))
+    return 0
+
+
+def _progress(args, total, desc):
+    from .progress import progress_bar
+
+    return progress_bar(total, desc, disable=args.json or getattr(args, "quiet", False))
+
+
+def cmd_stability_map(args) -> int:
+    from .sweep import stability_map
+    from .units import kmh_to_ms
+
+    slips = _range(args.s0_range, "--s0-range")
+    speeds = kmh_to_ms(_range(args.speed_range_kmh, "--speed-range-kmh"))
+    _speed(float(speeds[0] * 3.6), "--speed-range-kmh")
+    S, P = _matrices(args), _params(args)
+    with _progress(args, len(speeds), "stability map") as bar:
+        from .executors import make_executor
+
+        with make_executor(args.workers, args.scheduler) as ex:
+            smap = stability_map(S, P, slips, speeds, executor=ex, progress=bar)
+    out = _out(args)
+    csv, png = out / "stability_map.csv", out / "stability_map.png"
+    csv.write_text(smap.to_csv())
+    from .plotting_rail import plot_stability_map
+
+    plot_stability_map(smap, png)
+    info = {"csv": str(csv), "png": str(png), "unstable_fraction": float(1 - smap.stable.mean()),
+            "max_pole_real": float(smap.max_real.max())}
+    print(json.dumps(info, indent=2) if args.json else "\n".join(f"{k}: {v}" for k, v in info.items()))
+    return 0
+
+
+def cmd_critical_slip(args) -> int:
+    from .sweep import critical_slip_curve
+    from .units import kmh_to_ms
+
+    speeds = kmh_to_ms(_range(args.speed_range_kmh, "--speed-range-kmh"))
+    _speed(float(speeds[0] * 3.6), "--speed-range-kmh")
+    with _progress(args, len(speeds), "critical slip") as bar:
+        curve = critical_slip_curve(_matrices(args), _params(args), speeds, progress=bar)
+    out = _out(args)
+    csv, png = out / "critical_slip.csv", out / "critical_slip.png"
+    csv.write_text(curve.to_csv())
+    from .plotting_rail import plot_critical_slip
+
+    plot_critical_slip(curve, png)
+    if args.json:
+        print(json.dumps({**curve.to_dict(), "csv": str(csv), "png": str(png)}, indent=2))
+    else:
+        print(f"{'v [km/h]':>9}  s0_crit")
+        for v, s in zip(curve.speeds * 3.6, curve.slips):
+            print(f"{v:9.2f}  {'stable' if np.isnan(s) else f'{s:.6f}'}")
+        print(f"csv: {csv}\npng: {png}")
+    return 0
+
+
+def cmd_campbell(args) -> int:
+    from .sweep import campbell
+    from .units import kmh_to_ms
+
+    speeds = kmh_to_ms(_range(args.speed_range_kmh, "--speed-range-kmh"))
+    _speed(float(speeds[0] * 3.6), "--speed-range-kmh")
+    tr = campbell(_matrices(args), _params(args), speeds, slip=args.s0, count=args.count)
+    out = _out(args)
+    csv, png = out / "campbell.csv", out / "campbell.png"
+    csv.write_text(tr.to_csv())
+    from .plotting_rail import plot_tracked
+
+    plot_tracked(tr, png, title=f"Campbell diagram (s0 = {args.s0:g}, preset {args.preset})")
+    print(json.dumps({**tr.to_dict(), "csv": str(csv), "png": str(png)}) if args.json
+          else f"csv: {csv}\npng: {png}")
+    return 0
+
+
+def figure_adhesion(args, out) -> dict:
+    """Figs 3–4: μ(s) and dμ/ds for v = 40 … 200 km/h at ρ_ad = 0.01 (paper)."""
+    from .adhesion import adhesion_coefficient, adhesion_law, adhesion_slope
+    from .plotting_rail import plot_adhesion
+    from .units import kmh_to_ms
+
+    law = adhesion_law("paper", rho=0.01)
+    slips = np.linspace(0.0, 0.2, 801)
+    speeds = np.array([40.0, 80.0, 120.0, 160.0, 200.0])
+    mu = np.array([adhesion_coefficient(slips, kmh_to_ms(v), law) for v in speeds])
+    d = np.array([adhesion_slope(slips, kmh_to_ms(v), law) for v in speeds])
+    csv = out / "fig3_fig4_adhesion.csv"
+    head = "slip," + ",".join(f"mu_{v:g}kmh" for v in speeds) + "," + ",".join(
+        f"dmu_ds_{v:g}kmh" for v in speeds)
+    rows = np.column_stack([slips, mu.T, d.T])
+    csv.write_text(head + "\n" + "\n".join(",".join(f"{x:.9g}" for x in r) for r in rows) + "\n")
+    png = out / "fig3_fig4_adhesion.png"
+    plot_adhesion(slips, speeds, mu, d, png, rho=law.rho)
+    return {"csv": str(csv), "png": str(png)}
+
+
+def register(sub, common) -> dict:
+    """Add the rail commands to the ``wheelset`` parser; return the extra figures."""
+
+    def rail_options(sp, default_preset="full"):
+        common(sp)
+        sp.add_argument("--preset", choices=("paper", "full"), default=default_preset,
+                        help=f"contact/damping model (default {default_preset})")
+        sp.add_argument("--N0", type=float, metavar="N", help="wheel load N0 [N] (default 1e5)")
+        sp.add_argument("--rho", type=float, metavar="RHO", help="adhesion parameter ρ_ad (default 0.005)")
+        sp.add_argument("--rayleigh-a", type=float, metavar="A", help="Rayleigh mass factor a [1/s]")
+        sp.add_argument("--rayleigh-b", type=float, metavar="B", help="Rayleigh stiffness factor b [s]")
+
+    p = sub.add_parser("poles", help="poles λ/2π and stability at one operating point (Table 2)")
+    rail_options(p)
+    p.add_argument("--s0", type=float, required=True, help="slip s0 [-], |s0| < 1")
+    p.add_argument("--speed-kmh", type=float, required=True, help="speed v [km/h], >= 1")
+    p.add_argument("--count", type=int, default=10, help="number of poles listed (default 10)")
+    p.set_defaults(func=cmd_poles)
+
+    for name, fn, helptext in [("stability-map", cmd_stability_map, "largest Re λ over (s0, v)"),
+                               ("critical-slip", cmd_critical_slip, "critical slip of the torsion mode vs speed"),
+                               ("campbell", cmd_campbell, "Campbell diagram: poles tracked vs speed")]:
+        sp = sub.add_parser(name, help=helptext)
+        rail_options(sp)
+        sp.add_argument("--out", default=".", metavar="DIR", help="output directory")
+        sp.add_argument("--quiet", action="store_true", help="no progress bar")
+        sp.set_defaults(func=fn)
+        if name == "stability-map":
+            sp.add_argument("--s0-range", nargs=3, type=float, default=[0.001, 0.03, 100],
+                            metavar=("MIN", "MAX", "N"))
+            sp.add_argument("--speed-range-kmh", nargs=3, type=float, default=[10, 200, 100],
+                            metavar=("MIN", "MAX", "N"))
+            sp.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
+            sp.add_argument("--scheduler", metavar="ADDRESS",
+                            help="dask.distributed scheduler address (needs the 'dask' extra)")
+        elif name == "critical-slip":
+            sp.add_argument("--speed-range-kmh", nargs=3, type=float, default=[10, 200, 20],
+                            metavar=("MIN", "MAX", "N"))
+        else:
+            sp.add_argument("--speed-range-kmh", nargs=3, type=float, default=[1, 200, 40],
+                            metavar=("MIN", "MAX", "N"))
+            sp.add_argument("--s0", type=float, default=0.009, help="slip s0 [-] (default 0.009)")
+            sp.add_argument("--count", type=int, default=8, help="poles tracked (default 8)")
+    return {"adhesion": figure_adhesion}
