@@ -1,0 +1,138 @@
+"""Input/output state-space model, exact ZOH stepping, viscoelastic realisation, FMU interface."""
+
+import json
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+from scipy.signal import cont2discrete
+
+from wheelset_model import WheelsetError
+from wheelset_model import fmu_interface as spec
+from wheelset_model.fmu_runtime import CoSimulation
+from wheelset_model.linear_model import INPUTS, OUTPUTS, LinearWheelsetModel, discretise
+from wheelset_model.poles import solve_poles
+from wheelset_model.rail import OperatingPoint, rail_preset, second_order_system
+from wheelset_model.statespace import first_order
+from wheelset_model.units import kmh_to_ms
+
+V40 = kmh_to_ms(40)
+
+
+@pytest.fixture(scope="module")
+def paper_model(default_matrices):
+    return LinearWheelsetModel(default_matrices, rail_preset("paper"), modes=20)
+
+
+def test_discretise_matches_cont2discrete(paper_model):
+    om = paper_model.at(0.014, V40)
+    h = 1e-3
+    Phi, Gam = discretise(om.A, om.B, h)
+    Ad, Bd, *_ = cont2discrete((om.A, om.B, om.C, om.D), h, method="zoh")
+    assert np.max(np.abs(Phi - Ad)) <= 1e-10 * np.max(np.abs(Ad))
+    assert np.max(np.abs(Gam - Bd)) <= 1e-10 * np.max(np.abs(Bd))
+
+
+def test_stepping_equals_expm_reference(paper_model):
+    sim = CoSimulation(paper_model, 0.014, V40)
+    sim.set_inputs(torque_excitation=250.0, vertical_force_left=1e3)
+    for _ in range(50):
+        sim.step(2e-3)
+    om = paper_model.at(0.014, V40)
+    u = np.array([250.0, 1e3, 0.0])
+    # independent reference: x(t) = ∫0^t e^{A s} ds B u via a larger augmented exponential
+    n = om.A.shape[0]
+    Z = np.zeros((n + 1, n + 1))
+    Z[:n, :n] = om.A
+    Z[:n, n] = om.B @ u
+    x_ref = sla.expm(Z * 0.1)[:n, n]
+    assert np.max(np.abs(sim.state.x - x_ref)) <= 1e-10 * np.max(np.abs(x_ref))
+
+
+def test_poles_match_direct_full_solution(default_matrices, paper_model):
+    for s0 in (0.009, 0.014):
+        om = paper_model.at(s0, V40)
+        direct = solve_poles(default_matrices, rail_preset("paper"), OperatingPoint(s0, V40))
+        assert om.stable is direct.stable
+        for p in direct.poles[:10]:
+            lam = p.value
+            if abs(lam) > 1e-3:
+                assert np.min(np.abs(om.poles - lam)) / abs(lam) < 1e-6
+
+
+def test_viscoelastic_realisation_has_frozen_eigenvalues(default_matrices, paper_model):
+    A_visc = 0.35
+    om = paper_model.at(0.014, V40, A_visc)
+    assert om.gamma_star == pytest.approx(2.573, rel=1e-3)
+    e = paper_model.modulus_factor(A_visc)
+    M, B, K, _ = second_order_system(default_matrices, rail_preset("paper"),
+                                     OperatingPoint(0.014, V40), np.conj(e), np.conj(e))
+    lam = sla.eigvals(first_order(M, B, K))
+    phys = lam[(lam.imag > 0) & (lam.imag > np.abs(lam.real)) & (lam.imag < 2 * np.pi * 400)]
+    for z in phys:  # every oscillating frozen root below 400 Hz is a pole of the realisation
+        assert np.min(np.abs(om.poles - z)) / abs(z) < 1e-6
+    assert np.isrealobj(om.A)
+    # the hysteretic part adds damping: the torsion root moves left but stays unstable
+    el = paper_model.at(0.014, V40)
+    tors = lambda P: P[np.argmin(np.abs(P - 2 * np.pi * (0.28 + 80.07j)))]
+    assert tors(om.poles).real < tors(el.poles).real
+    assert om.max_real > 0
+
+
+def test_outputs_and_steady_values(paper_model):
+    sim = CoSimulation(paper_model, 0.009, V40)
+    out = sim.outputs()
+    assert set(out) == set(OUTPUTS) | {"max_pole_real", "stable"}
+    assert out["slip_left"] == 0.009 and out["wheel_twist"] == 0.0
+    from wheelset_model.adhesion import adhesion_coefficient
+
+    mu0 = adhesion_coefficient(0.009, V40, rail_preset("paper").adhesion)
+    assert out["adhesion_force_left"] == pytest.approx(mu0 * 1e5)
+    # a static torque twists the axle: the twist has the sign of the torque
+    sim.set_inputs(torque_excitation=1000.0)
+    for _ in range(400):
+        sim.step(1e-3)
+    assert sim.outputs()["wheel_twist"] > 0
+
+
+def test_state_roundtrip_is_exact(paper_model):
+    sim = CoSimulation(paper_model, 0.012, V40)
+    sim.set_inputs(torque_excitation=100.0)
+    for _ in range(10):
+        sim.step(1e-3)
+    st = json.loads(json.dumps(spec.pack_state(spec.defaults(), sim)))
+    ref = sim.get_state()
+    for _ in range(7):
+        sim.step(1e-3)
+    after = sim.state.x.copy()
+    spec.unpack_state(sim, st["runtime"])
+    np.testing.assert_array_equal(sim.state.x, ref.x)
+    for _ in range(7):
+        sim.step(1e-3)
+    np.testing.assert_array_equal(sim.state.x, after)
+
+
+def test_bad_inputs_named(paper_model):
+    sim = CoSimulation(paper_model, 0.009, V40)
+    with pytest.raises(WheelsetError, match="step size = 0"):
+        sim.step(0.0)
+    sim.set_inputs(s0=1.0)
+    with pytest.raises(WheelsetError, match=r"s0 = 1.0: must be a finite number with \|s0\| < 1"):
+        sim.step(1e-3)
+    with pytest.raises(WheelsetError, match="torque_excitation = nan"):
+        sim.set_inputs(torque_excitation=float("nan"))
+    assert spec.check_value("v", 0.0).startswith("v = 0.0: must be >= 0.277778 m/s")
+    assert spec.check_value("A", -0.1).startswith("A = -0.1: must be >= 0")
+    assert "A = 100.0" in spec.check_value("A", 100.0, spec.defaults())  # Re(E*/E) = -0.24
+    assert spec.check_value("preset", "x").startswith("preset = 'x'")
+
+
+def test_python_control_export(paper_model):
+    import control
+
+    sys = paper_model.to_statespace(0.014, V40)
+    assert list(sys.input_labels) == list(INPUTS) and list(sys.output_labels) == list(OUTPUTS)
+    om = paper_model.at(0.014, V40)
+    p = np.sort_complex(control.poles(sys))
+    q = np.sort_complex(om.poles)
+    assert np.max(np.abs(p - q) / np.maximum(np.abs(q), 1.0)) < 1e-9

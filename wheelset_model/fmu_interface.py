@@ -1,0 +1,203 @@
+"""The FMU's variables, checks, model construction and state: everything the thin slave
+in ``fmu_src/`` needs, kept in the library so it is tested without building an FMU.
+
+Variable names, units and defaults are a contract (``docs/fmu.md``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from .errors import WheelsetError
+from .linear_model import DEFAULT_TORQUE_POSITION, INPUTS, OUTPUTS, OUTPUT_UNITS
+from .rail import MIN_SPEED
+from .units import KMH_PER_MS
+
+#: Model file the build step copies into the FMU's resources.
+MODEL_RESOURCE = "model.toml"
+
+
+@dataclass(frozen=True)
+class Variable:
+    name: str
+    kind: str  # Real, Integer, Boolean, String
+    causality: str  # input, output, parameter
+    start: object
+    unit: str | None
+    description: str
+    display_unit: str | None = None
+
+
+_IN = [
+    Variable("s0", "Real", "input", 0.009, "1", "steady longitudinal slip of both wheels, |s0| < 1 (eq 24)"),
+    Variable("v", "Real", "input", 40.0 / KMH_PER_MS, "m/s",
+             f"vehicle speed, >= {MIN_SPEED:.6g} m/s (1 km/h)", "km/h"),
+    Variable("A", "Real", "input", 0.0, "1",
+             "viscosity parameter of the Koltunov-Rzhanitsyn kernel (eq 16); 0: elastic shaft"),
+    Variable("torque_excitation", "Real", "input", 0.0, "N.m",
+             "drive-torque perturbation on the axle at torque_position"),
+    Variable("vertical_force_left", "Real", "input", 0.0, "N",
+             "vertical rail/wheel force perturbation at the left wheel centre"),
+    Variable("vertical_force_right", "Real", "input", 0.0, "N",
+             "vertical rail/wheel force perturbation at the right wheel centre"),
+]
+_OUT_DESC = {
+    "wheel_twist": "relative torsion of the wheels, phi_left - phi_right",
+    "slip_left": "slip of the left wheel s0 + (r phi' - w')/v (eq 24)",
+    "slip_right": "slip of the right wheel s0 + (r phi' - w')/v (eq 24)",
+    "adhesion_force_left": "longitudinal adhesion force of the left wheel, linearised eq 27",
+    "adhesion_force_right": "longitudinal adhesion force of the right wheel, linearised eq 27",
+    "wheel_vertical_left": "vertical displacement of the left wheel centre",
+    "wheel_vertical_right": "vertical displacement of the right wheel centre",
+    "wheel_longitudinal_left": "longitudinal displacement of the left wheel centre",
+    "wheel_longitudinal_right": "longitudinal displacement of the right wheel centre",
+}
+_OUT = [Variable(n, "Real", "output", 0.0, OUTPUT_UNITS[n], _OUT_DESC[n]) for n in OUTPUTS] + [
+    Variable("max_pole_real", "Real", "output", 0.0, "1/s",
+             "largest real part of the poles at the current operating point"),
+    Variable("stable", "Boolean", "output", True, None,
+             "true when no pole has a positive real part"),
+]
+_PAR = [
+    Variable("alpha", "Real", "parameter", 0.4, "1", "kernel singularity parameter, 0 < alpha < 1"),
+    Variable("beta", "Real", "parameter", 0.05, "1/s", "kernel damping parameter, > 0"),
+    Variable("N0", "Real", "parameter", 1.0e5, "N", "static wheel load, >= 0"),
+    Variable("r", "Real", "parameter", 0.5, "m", "wheel rolling radius, > 0"),
+    Variable("rho_ad", "Real", "parameter", 0.005, "1", "adhesion parameter of eq 20, > 0"),
+    Variable("rayleigh_a", "Real", "parameter", 0.0, "1/s", "Rayleigh mass factor a, >= 0"),
+    Variable("rayleigh_b", "Real", "parameter", 2.0e-4, "s", "Rayleigh stiffness factor b, >= 0"),
+    Variable("torque_position", "Real", "parameter", DEFAULT_TORQUE_POSITION, "m",
+             "axial position of the torque input from the left shaft end"),
+    Variable("freezing_frequency", "Real", "parameter", 2.516e5, "rad/s",
+             "freezing frequency of the 'fixed' strategy, > 0"),
+    Variable("modes", "Integer", "parameter", 12, None,
+             "undamped modes in the reduction basis (plus static corrections), 1 ... 200"),
+    Variable("preset", "String", "parameter", "full", None, "contact/damping model: 'full' or 'paper'"),
+    Variable("freezing", "String", "parameter", "paper", None,
+             "freezing of the complex modulus: 'paper' or 'fixed'"),
+]
+VARIABLES = tuple(_IN + _OUT + _PAR)
+BY_NAME = {v.name: v for v in VARIABLES}
+#: name -> (unit, display unit)
+UNITS = {v.name: (v.unit, v.display_unit) for v in VARIABLES if v.unit}
+#: FMU input name -> keyword of CoSimulation.set_inputs
+RUNTIME_INPUTS = {"s0": "s0", "v": "v", "A": "A", **{n: n for n in INPUTS}}
+
+
+def defaults() -> dict:
+    return {v.name: v.start for v in VARIABLES if v.causality != "output"}
+
+
+def initial_outputs() -> dict:
+    return {v.name: v.start for v in _OUT}
+
+
+def _num(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def check_value(name: str, value, values: dict | None = None) -> str | None:
+    """The problem with setting ``name`` to ``value`` (None when fine): names the variable,
+    the value and the allowed range."""
+    var = BY_NAME.get(name)
+    if var is None:
+        return f"{name}: unknown variable"
+    if var.kind == "String":
+        allowed = {"preset": ("full", "paper"), "freezing": ("paper", "fixed")}[name]
+        return None if value in allowed else f"{name} = {value!r}: must be one of {allowed}"
+    if var.kind == "Integer":
+        ok = isinstance(value, int) and 1 <= value <= 200
+        return None if ok else f"{name} = {value!r}: must be an integer in [1, 200]"
+    if not _num(value):
+        return f"{name} = {value!r}: must be a finite number"
+    rules = {
+        "s0": (abs(value) < 1, "|s0| < 1"),
+        "v": (value >= MIN_SPEED, f">= {MIN_SPEED:.6g} m/s (1 km/h); creep damping f_ij/v is "
+              "unbounded at standstill"),
+        "A": (value >= 0, ">= 0 (0: elastic shaft)"),
+        "alpha": (0 < value < 1, "0 < alpha < 1"),
+        "beta": (value > 0, "> 0 [1/s]"),
+        "N0": (value >= 0, ">= 0 [N]"),
+        "r": (value > 0, "> 0 [m]"),
+        "rho_ad": (value > 0, "> 0"),
+        "rayleigh_a": (value >= 0, ">= 0 [1/s]"),
+        "rayleigh_b": (value >= 0, ">= 0 [s]"),
+        "freezing_frequency": (value > 0, "> 0 [rad/s]"),
+        "torque_position": (value >= 0, ">= 0 [m] (and on the shaft)"),
+    }
+    ok, rng = rules.get(name, (True, ""))
+    if not ok:
+        return f"{name} = {value!r}: must be {rng}"
+    if name == "A" and value > 0 and values is not None:
+        return _modulus_problem(value, values)
+    return None
+
+
+def _freezing(values):
+    from .viscoelastic_modes import Freezing
+
+    if values["freezing"] == "fixed":
+        return Freezing.fixed(values["freezing_frequency"])
+    return Freezing()
+
+
+def _modulus_problem(A, values) -> str | None:
+    from .viscoelastic import Kernel, ViscoelasticMaterial
+
+    try:
+        ViscoelasticMaterial(Kernel(A, values["alpha"], values["beta"])).modulus_factors(
+            _freezing(values).fixed_frequency)
+    except WheelsetError as exc:
+        return f"A = {A!r}: " + "; ".join(exc.problems)
+    return None
+
+
+def build_simulation(values: dict, resources: str | None = None):
+    """The :class:`~wheelset_model.fmu_runtime.CoSimulation` of the variable ``values``.
+
+    The model file is ``resources/model.toml`` when present, else the default wheelset.
+    """
+    from ._threads import blas_threads
+    from .assembly import assemble
+    from .fmu_runtime import CoSimulation
+    from .linear_model import LinearWheelsetModel
+    from .modelfile import load_model
+    from .rail import rail_preset
+
+    problems = [p for n, v in values.items() if (p := check_value(n, v, values))]
+    if problems:
+        raise WheelsetError(problems, "invalid FMU variables")
+    path = Path(resources) / MODEL_RESOURCE if resources else None
+    model = load_model(path if path is not None and path.exists() else None)
+    model = replace(model, discs=tuple(replace(d, wheel_radius=values["r"]) for d in model.discs))
+    params = rail_preset(values["preset"], normal_load=values["N0"], rho=values["rho_ad"],
+                         rayleigh_a=values["rayleigh_a"], rayleigh_b=values["rayleigh_b"])
+    with blas_threads(1):
+        lin = LinearWheelsetModel(assemble(model), params, modes=values["modes"],
+                                  alpha=values["alpha"], beta=values["beta"],
+                                  freezing=_freezing(values),
+                                  torque_position=values["torque_position"])
+        sim = CoSimulation(lin, values["s0"], values["v"], values["A"])
+        sim.set_inputs(**{n: values[n] for n in INPUTS})
+    return sim
+
+
+def pack_state(values: dict, sim) -> dict:
+    """JSON-serialisable FMU state (arrays as lists of floats: exact round trip)."""
+    rt = None
+    if sim is not None:
+        st = sim.get_state()
+        rt = {"time": st.time, "x": st.x.tolist(), "s0": st.s0, "v": st.v, "A": st.A,
+              "u": st.u.tolist()}
+    return {"values": dict(values), "runtime": rt}
+
+
+def unpack_state(sim, rt: dict) -> None:
+    from .fmu_runtime import RuntimeState
+
+    sim.set_state(RuntimeState(rt["time"], np.array(rt["x"], float), rt["s0"], rt["v"], rt["A"],
+                               np.array(rt["u"], float)))
