@@ -67,6 +67,36 @@ def modal_solve(quick):
                  "bare eigh")
 
 
+@benchmark
+def stability_map(quick):
+    """100 x 100 (s0, v) map on 2 processes with the reduced model, beside the same number
+    of points extrapolated from the full eigen-solution of one point."""
+    import numpy as np
+
+    from wheelset_model import assemble
+    from wheelset_model.executors import make_executor
+    from wheelset_model.modelfile import default_model
+    from wheelset_model.poles import solve_poles
+    from wheelset_model.rail import OperatingPoint, rail_preset
+    from wheelset_model.sweep import stability_map as smap
+    from wheelset_model.units import kmh_to_ms
+
+    S = assemble(default_model())
+    n = 30 if quick else 100
+    slips = np.linspace(0.001, 0.03, n)
+    speeds = kmh_to_ms(np.linspace(10, 200, n))
+    for preset in ("paper", "full"):
+        P = rail_preset(preset)
+        t = time.perf_counter()
+        with make_executor(2) as ex:
+            smap(S, P, slips, speeds, executor=ex)
+        t_map = time.perf_counter() - t
+        t_full = timeit(lambda: solve_poles(S, P, OperatingPoint(0.01, 11.0)), 3)
+        print(f"stability map {n}x{n} ({preset}), 2 processes      {t_map:8.2f} s   "
+              f"full eigen-solution x {n * n} points would take {t_full * n * n:8.1f} s   "
+              f"ratio {t_map / (t_full * n * n):6.3f}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repetitions")

@@ -21,9 +21,12 @@ from .units import KMH_PER_MS
 
 
 def _map_rows(args):
+    from ._threads import blas_threads
+
     matrices, params, modes, slips, speed = args
-    red = ReducedRailModel(matrices, params, modes)
-    return [red.max_real(OperatingPoint(float(s), float(speed))) for s in slips]
+    with blas_threads(1):
+        red = ReducedRailModel(matrices, params, modes)
+        return [red.max_real(OperatingPoint(float(s), float(speed))) for s in slips]
 
 
 @dataclass(frozen=True)
