@@ -118,6 +118,14 @@ class WheelsetRail(Fmi2Slave):
     def _get_fmu_state(self):
         return spec.pack_state(self._values, self._sim)
 
+    @staticmethod
+    def _fmu_state_to_bytes(state):
+        return spec.state_to_bytes(state)
+
+    @staticmethod
+    def _fmu_state_from_bytes(data):
+        return spec.state_from_bytes(data)
+
     def _set_fmu_state(self, state):
         self._values = dict(state["values"])
         if state.get("runtime") is not None:

@@ -82,8 +82,9 @@ _PAR = [
 ]
 VARIABLES = tuple(_IN + _OUT + _PAR)
 BY_NAME = {v.name: v for v in VARIABLES}
-#: name -> (unit, display unit)
-UNITS = {v.name: (v.unit, v.display_unit) for v in VARIABLES if v.unit}
+#: name -> unit, or (unit, display unit): the slave's ``UNITS`` (``fmu_build`` convention)
+UNITS = {v.name: ((v.unit, v.display_unit) if v.display_unit else v.unit)
+         for v in VARIABLES if v.unit}
 #: FMU input name -> keyword of CoSimulation.set_inputs
 RUNTIME_INPUTS = {"s0": "s0", "v": "v", "A": "A", **{n: n for n in INPUTS}}
 
@@ -201,3 +202,20 @@ def unpack_state(sim, rt: dict) -> None:
 
     sim.set_state(RuntimeState(rt["time"], np.array(rt["x"], float), rt["s0"], rt["v"], rt["A"],
                                np.array(rt["u"], float)))
+
+
+def state_to_bytes(state: dict) -> bytes:
+    """Serialise a :func:`pack_state` dict: JSON (floats by ``repr``: exact round trip; no
+    code is run when a host's bytes are read back)."""
+    import json
+
+    return json.dumps(state, sort_keys=True, allow_nan=False).encode("utf-8")
+
+
+def state_from_bytes(data: bytes) -> dict:
+    import json
+
+    state = json.loads(bytes(data).decode("utf-8"))
+    if not (isinstance(state, dict) and "values" in state and "runtime" in state):
+        raise WheelsetError(["serialized FMU state: not a wheelset state"], "fmi2DeSerializeFMUstate")
+    return state
