@@ -36,8 +36,6 @@ class WheelsetRail(Fmi2Slave):
         self.author = type(self).author
         self.description = type(self).description
         self._values = dict(spec.defaults())
-        self._refused = {}
-        self._init_error = None
         self._sim = None
         self._y = dict(spec.initial_outputs())
         for var in spec.VARIABLES:
@@ -62,56 +60,41 @@ class WheelsetRail(Fmi2Slave):
             kw["setter"] = lambda value, n=name: self._set(n, value)
         self.register_variable(cls(name, **kw), nested=False)
 
-    # pythonfmu 0.7 turns a Python exception into fmi2Fatal and a False from do_step into
-    # fmi2Discard; it cannot return fmi2Error.  A bad value is therefore refused and
-    # logged at once, and the next fmi2DoStep returns fmi2Discard with the same message
-    # (docs/fmu.md, "Errors").
+    # A bad value raises: the wrapper returns an error status and fmpy raises.  (pythonfmu
+    # 0.7 reports every Python exception as fmi2Fatal; the build step patches its catch
+    # blocks to return fmi2Error, see docs/fmu.md, "Errors".)
 
     def _set(self, name, value):
         problem = spec.check_value(name, value, self._values)
         if problem:
-            self._refused[name] = problem
-            self.log(f"refused: {problem}", Fmi2Status.error)
-            return
-        self._refused.pop(name, None)
+            self._fail(problem)
         self._values[name] = value
         if self._sim is not None and name in spec.RUNTIME_INPUTS:
             self._sim.set_inputs(**{spec.RUNTIME_INPUTS[name]: value})
 
-    def _problems(self):
-        return "; ".join(self._refused.values())
+    def _fail(self, message):
+        self.log(message, Fmi2Status.error)
+        raise ValueError(message)
 
     # -- life cycle -------------------------------------------------------------------------
 
     def exit_initialization_mode(self):
-        self._init_error = None
         try:
             self._sim = spec.build_simulation(self._values, self.resources)
             self._y = self._sim.outputs()
         except Exception as exc:  # WheelsetError carries the field/value/range message
             self._sim = None
-            self._init_error = f"initialisation failed: {exc}"
-            self.log(self._init_error, Fmi2Status.error)
+            self._fail(f"initialisation failed: {exc}")
 
     def do_step(self, current_time, step_size):
-        if self._refused or self._sim is None:
-            msg = self._problems() or self._init_error or "the model is not initialised"
-            self.log(f"doStep at t = {current_time:g} s refused: {msg}", Fmi2Status.error)
-            return False
+        if self._sim is None:
+            self._fail("doStep before a successful initialisation")
         try:
             self._sim.step(step_size)
             self._y = self._sim.outputs()
         except Exception as exc:
-            self.log(f"doStep at t = {current_time:g} s failed: {exc}", Fmi2Status.error)
-            return False
+            self._fail(f"doStep at t = {current_time:g} s failed: {exc}")
         return True
-
-    def reset(self):
-        self._values = dict(spec.defaults())
-        self._refused = {}
-        self._init_error = None
-        self._sim = None
-        self._y = dict(spec.initial_outputs())
 
     # -- state (fmi2GetFMUstate / SetFMUstate / Serialize) ------------------------------------
 

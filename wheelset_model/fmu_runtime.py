@@ -127,6 +127,13 @@ class CoSimulation:
             raise WheelsetError([f"state is no longer finite after the step at t = "
                                  f"{self.state.time:g} s (growth beyond floating point range)"],
                                 "doStep")
+        om = self.operating_model()
+        slips = om.C[1:3] @ x + om.y0[1:3]
+        if np.any(np.abs(slips) >= 1.0):
+            raise WheelsetError([f"slip run-away at t = {self.state.time + h:g} s: slip_left = "
+                                 f"{slips[0]:.6g}, slip_right = {slips[1]:.6g}; the linearised "
+                                 "model is valid only for |s| < 1 (the state is left at the "
+                                 "start of the step)"], "doStep")
         self.state.x = x
         self.state.time += h
 
