@@ -119,8 +119,12 @@ from .errors import WheelsetError
 #: pythonfmu versions whose linux64 wrapper this module's binary patch was verified on.
 VERIFIED_PYTHONFMU = ("0.7.0",)
 
-#: Symbol whose entry :func:`patch_wrapper_binary` turns into ``ret``.
+#: Functions whose entry :func:`patch_wrapper_binary` turns into ``ret``: the ELF destructor's
+#: target and the exit-time destructor of the namespace-scope ``shared_ptr<PyState>`` (its
+#: complete-object name first, the base-object alias second; both name the same code).
 FINALIZE_SYMBOL = "finalizePythonInterpreter"
+PYSTATE_PTR_DTOR_SYMBOLS = ("_ZNSt10shared_ptrIN9pythonfmu7PyStateEED1Ev",
+                            "_ZNSt10shared_ptrIN9pythonfmu7PyStateEED2Ev")
 
 #: FMI 2.0 exponents of the SI base units, per unit name (Modelica spelling).
 BASE_UNITS: dict[str, dict[str, int]] = {
@@ -249,65 +253,87 @@ def _file_offset(data: bytes, sections: list[_Section], vaddr: int) -> int:
     return seg if seg is not None else sec
 
 
-def finalize_symbol_offset(data: bytes) -> int:
-    """File offset of the entry of ``finalizePythonInterpreter`` in a wrapper binary.
+def symbol_offset(data: bytes, *names: str) -> int:
+    """File offset of the entry of the first of ``names`` found in a wrapper binary.
 
     Parameters
     ----------
     data : bytes
         Contents of pythonfmu's ``libpythonfmu-export.so`` (or an FMU's ``binaries/linux64``
-        library, which is the same file renamed).
+        library, the same file renamed).
+    *names : str
+        Symbol names (mangled), tried in order.
 
     Returns
     -------
     int
-        File offset (bytes) of the symbol's first instruction.
+        File offset (bytes) of the function's first instruction.
 
     Raises
     ------
     FmuBuildError
-        Not an x86-64 ELF64 file, or the symbol is missing.
+        Not an x86-64 ELF64 file, or none of the symbols is defined.
     """
     sections = _elf_sections(data)
-    vaddr = _symbol_address(data, sections, FINALIZE_SYMBOL)
-    if vaddr is None:
-        raise FmuBuildError(
-            f"symbol {FINALIZE_SYMBOL!r} not found in .symtab or .dynsym: this wrapper is not "
-            "the one the exit fix was designed for; re-check the exit behaviour (docs/fmu.md)",
-            "wrapper binary")
-    return _file_offset(data, sections, vaddr)
+    for name in names:
+        vaddr = _symbol_address(data, sections, name)
+        if vaddr is not None:
+            return _file_offset(data, sections, vaddr)
+    raise FmuBuildError(
+        f"symbol {' / '.join(names)} not found in .symtab or .dynsym: this wrapper is not the "
+        "one the exit fix was designed for; re-check the exit behaviour (docs/fmu.md)",
+        "wrapper binary")
 
 
-def patch_offset(data: bytes) -> int:
-    """File offset where :func:`patch_wrapper_binary` writes ``ret``.
+def _ret_offset(data: bytes, entry: int) -> int:
+    # Keep an endbr64 landing pad (the 0.7.0 binary is built with CET/IBT): the function stays
+    # a valid indirect-branch target, e.g. for a host calling it through dlsym or the GOT.
+    return entry + len(_ENDBR64) if data[entry:entry + len(_ENDBR64)] == _ENDBR64 else entry
 
-    The entry of the function, or the byte after its ``endbr64`` when it starts with one (the
-    0.7.0 binary is built with CET/IBT: keeping the landing pad keeps the function a valid
-    indirect-branch target, e.g. for a host that calls it through ``dlsym``).
+
+def patch_offsets(data: bytes) -> dict[str, int]:
+    """File offsets where :func:`patch_wrapper_binary` writes ``ret``, by symbol.
+
+    Each is the function's entry, or the byte after its ``endbr64`` when it starts with one.
     """
-    off = finalize_symbol_offset(data)
-    return off + len(_ENDBR64) if data[off:off + len(_ENDBR64)] == _ENDBR64 else off
+    return {FINALIZE_SYMBOL: _ret_offset(data, symbol_offset(data, FINALIZE_SYMBOL)),
+            PYSTATE_PTR_DTOR_SYMBOLS[0]: _ret_offset(data, symbol_offset(
+                data, *PYSTATE_PTR_DTOR_SYMBOLS))}
 
 
 def patch_wrapper_binary(data: bytes) -> bytes:
-    """Make pythonfmu's exported ``finalizePythonInterpreter`` return at once.
+    """Stop pythonfmu's Linux wrapper from finalising Python while the process exits.
 
-    Why: the 0.7.0 Linux wrapper keeps ``std::shared_ptr<PyState> pyState`` at namespace scope.
-    At ``exit()`` the C++ static destructor destroys it first (``~PyState`` joins the worker
-    thread that runs ``Py_Finalize`` and frees the shared_ptr control block); then ``_dl_fini``
-    runs the library's ELF destructor ``onLibraryUnload()`` -> ``finalizePythonInterpreter()``
-    -> ``pyState = nullptr`` on the destroyed object, which decrements the reference count in the
-    freed control block and corrupts the glibc heap. With numpy loaded, libgfortran's exit-time
-    ``free()`` then aborts (status 134). With ``finalizePythonInterpreter`` a no-op, Python is
-    finalised once, by the static destructor, and the ELF destructor does nothing. ``dlclose``
-    cannot help: the library has ``STB_GNU_UNIQUE`` symbols and is never unloaded.
+    Why: the 0.7.0 wrapper keeps ``std::shared_ptr<PyState> pyState`` at namespace scope, and
+    Python runs on a worker thread owned by ``PyState``. At ``exit()``:
 
-    The function is found through the ELF symbol table (``.symtab``, else ``.dynsym``) and its
-    virtual address converted to a file offset through the program and section headers; one
-    byte, ``0xC3`` (``ret``), is written at its entry (after ``endbr64`` if present, see
-    :func:`patch_offset`). A host that calls ``finalizePythonInterpreter`` itself after
-    ``fmi2FreeInstance`` is unaffected: the call becomes a no-op and the static destructor still
-    finalises.
+    1. the C++ static destructor of ``pyState`` (registered with ``__cxa_atexit`` when the
+       library was loaded) destroys it: ``~PyState`` joins the worker, which runs
+       ``Py_Finalize``, and frees the shared_ptr control block;
+    2. ``_dl_fini`` then runs the ELF destructor ``onLibraryUnload()`` ->
+       ``finalizePythonInterpreter()`` -> ``pyState = nullptr`` on the destroyed object, which
+       decrements the count in the freed control block and corrupts the glibc heap; with numpy
+       loaded, libgfortran's exit-time ``free()`` then aborts (status 134).
+
+    Making only ``finalizePythonInterpreter`` a no-op removes (2), and is enough for numpy and
+    ``scipy.linalg``. It is not enough for our runtime: ``scipy.optimize`` imports
+    ``scipy._lib._uarray``, a C++ extension whose static destructors were registered *after*
+    the wrapper's, so they run *before* (1), release Python objects, and ``Py_Finalize`` in (1)
+    then frees them again (SIGSEGV, status 139, in every run). Finalising Python during
+    ``exit()`` is unsafe as such, so the patch removes both: the entries of
+    ``finalizePythonInterpreter`` and of ``std::shared_ptr<pythonfmu::PyState>::~shared_ptr``
+    (referenced only by that ``__cxa_atexit`` registration) become ``ret``. Python is then never
+    finalised by the wrapper: its worker stays parked until the process ends. Consequences:
+    Python ``atexit`` handlers do not run and Python-level buffers (``print`` to a pipe) are
+    not flushed at exit; the slave logs through the FMI logger, so nothing is lost.
+    ``dlclose`` never unloads the library anyway (``STB_GNU_UNIQUE`` symbols make it
+    NODELETE). A host that calls ``finalizePythonInterpreter`` itself after
+    ``fmi2FreeInstance`` (the host-side remedy for unpatched FMUs) now calls a no-op.
+
+    The functions are found through the ELF symbol table (``.symtab``, else ``.dynsym``) and
+    their virtual addresses converted to file offsets through the program and section headers;
+    one byte ``0xC3`` is written at each entry, after ``endbr64`` if present
+    (:func:`patch_offsets`).
 
     Parameters
     ----------
@@ -322,13 +348,11 @@ def patch_wrapper_binary(data: bytes) -> bytes:
     Raises
     ------
     FmuBuildError
-        Not an x86-64 ELF64 file, or ``finalizePythonInterpreter`` is missing.
+        Not an x86-64 ELF64 file, or a symbol is missing.
     """
-    off = patch_offset(data)
-    if data[off] == _RET:
-        return bytes(data)
     out = bytearray(data)
-    out[off] = _RET
+    for off in patch_offsets(data).values():
+        out[off] = _RET
     return bytes(out)
 
 

@@ -11,6 +11,10 @@
  * host first loads libpython with RTLD_GLOBAL: from argv[3], else the environment variable
  * WHEELSET_LIBPYTHON; neither means "already loaded" (e.g. LD_PRELOAD).
  *
+ * With WHEELSET_HOST_FINALIZE=1 in the environment the host calls the wrapper's exported
+ * finalizePythonInterpreter() after fmi2FreeInstance (the host-side remedy for unpatched
+ * pythonfmu FMUs; a no-op for the patched ones).
+ *
  * Exit status: 0 success, 1 usage, 2 loading, 3 an fmi2 call failed, 4 bad output.
  * Build: cc -O1 -o host host.c -ldl
  */
@@ -204,6 +208,10 @@ int main(int argc, char **argv)
         }
         CHECK(term(c));
         freeinst(c);
+        if (getenv("WHEELSET_HOST_FINALIZE") && *getenv("WHEELSET_HOST_FINALIZE") == '1') {
+            void (*fin)(void) = (void (*)(void))dlsym(h, "finalizePythonInterpreter");
+            if (fin) fin();
+        }
         printf("t=%.6g wheel_twist=%.17g\n", t, twist);
         fflush(stdout);
         if (!isfinite(twist)) return 4;
