@@ -232,4 +232,37 @@ def register(sub, common) -> dict:
                             metavar=("MIN", "MAX", "N"))
             sp.add_argument("--s0", type=float, default=0.009, help="slip s0 [-] (default 0.009)")
             sp.add_argument("--count", type=int, default=8, help="poles tracked (default 8)")
+    register_fmu(sub, common)
     return {"adhesion": figure_adhesion}
+
+
+def cmd_fmu_poles(args) -> int:
+    from .identification import compare_fmu_poles
+
+    v = _speed(args.speed_kmh)
+    start = {"s0": args.s0, "v": v, "preset": args.preset}
+    fmu = Path(args.fmu)
+    if not fmu.is_file():
+        raise WheelsetError([f"FMU = {args.fmu!r}: no such file"], "fmu-poles")
+    cmp = compare_fmu_poles(fmu, start, method=args.method, dt=args.dt, noise=args.noise)
+    if args.json:
+        print(json.dumps(cmp.to_dict(), indent=2))
+    else:
+        print(f"Poles of {fmu.name} (black box, {args.method}) against the direct eigen-solution; "
+              f"preset {args.preset}, s0 = {args.s0:g}, v = {args.speed_kmh:g} km/h")
+        print(cmp.table())
+    return 0
+
+
+def register_fmu(sub, common):
+    p = sub.add_parser("fmu-poles", help="poles identified from an FMU beside the direct ones")
+    p.add_argument("fmu", metavar="FMU", help="WheelsetRail.fmu")
+    p.add_argument("--s0", type=float, required=True, help="slip s0 [-]")
+    p.add_argument("--speed-kmh", type=float, required=True, help="speed v [km/h]")
+    p.add_argument("--preset", choices=("paper", "full"), default="full")
+    p.add_argument("--method", choices=("era", "linearise"), default="linearise")
+    p.add_argument("--dt", type=float, default=5e-4, help="communication step [s] (default 5e-4)")
+    p.add_argument("--noise", type=float, default=0.0,
+                   help="relative measurement noise added for ERA (default 0)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_fmu_poles)

@@ -353,6 +353,67 @@ def patch_wrapper_binary(data: bytes) -> bytes:
     out = bytearray(data)
     for off in patch_offsets(data).values():
         out[off] = _RET
+    return patch_error_status(bytes(out))
+
+
+_MOV_ESI = bytes.fromhex("be")  # mov esi, imm32: the status passed to the logger
+_MOV_EAX = bytes.fromhex("b8")  # mov eax, imm32: the status returned
+_FATAL = (4).to_bytes(4, "little")
+_ERROR = (3).to_bytes(4, "little")
+
+
+def _cold_catch_blocks(data: bytes) -> list[tuple[str, int, int]]:
+    """``(name, file offset, size)`` of the ``fmi2*.cold`` functions: the out-of-line catch
+    blocks of the wrapper's FMI entry points."""
+    sections = _elf_sections(data)
+    found = []
+    for sec in (x for x in sections if x.type == _SHT_SYMTAB):
+        strtab = sections[sec.link]
+        for k in range(sec.size // sec.entsize):
+            st_name, st_info, _other, shndx, value, size = struct.unpack_from(
+                "<IBBHQQ", data, sec.offset + k * sec.entsize)
+            if (st_info & 0xF) != _STT_FUNC or shndx == 0 or not size:
+                continue
+            start = strtab.offset + st_name
+            name = data[start:data.index(b"\0", start)].decode("ascii", "replace")
+            if name.startswith("fmi2") and name.endswith(".cold"):
+                found.append((name, _file_offset(data, sections, value), size))
+    return sorted(found)
+
+
+def patch_error_status(data: bytes) -> bytes:
+    """Make the wrapper report a Python exception as ``fmi2Error`` instead of ``fmi2Fatal``.
+
+    Why: pythonfmu 0.7.0 turns every Python exception in the slave into
+    ``cppfmu::FatalError``, so a refused input value (``s0 = 1.5``) comes back as fmi2Fatal
+    -- which FMI 2.0 reserves for a corrupted model state of *all* instances -- and a
+    ``False`` from ``do_step`` as fmi2Discard, which fmpy's ``simulate_fmu`` treats as an
+    early end and returns a silently truncated result.  Each FMI entry point of the
+    wrapper (``fmi2SetReal``, ``fmi2DoStep``, ...) has two catch blocks in its ``.cold``
+    part: ``FatalError`` (log and return status 4) and ``std::exception`` (status 3).  This
+    patch changes the two immediates of the first block, ``mov esi, 4`` (the status given to
+    the logger) and ``mov eax, 4`` (the status returned), to 3.  A catch block is patched
+    only when it has exactly one of each, as in the verified binary; patching twice changes
+    nothing.
+
+    Parameters
+    ----------
+    data : bytes
+        The wrapper library.
+
+    Returns
+    -------
+    bytes
+        Same length.
+    """
+    out = bytearray(data)
+    for _name, off, size in _cold_catch_blocks(data):
+        blob = data[off:off + size]
+        esi, eax = _MOV_ESI + _FATAL, _MOV_EAX + _FATAL
+        if blob.count(esi) == 1 and blob.count(eax) == 1:
+            for pat in (esi, eax):
+                k = off + blob.index(pat) + 1
+                out[k:k + 4] = _ERROR
     return bytes(out)
 
 

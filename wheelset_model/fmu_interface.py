@@ -74,7 +74,7 @@ _PAR = [
              "axial position of the torque input from the left shaft end"),
     Variable("freezing_frequency", "Real", "parameter", 2.516e5, "rad/s",
              "freezing frequency of the 'fixed' strategy, > 0"),
-    Variable("modes", "Integer", "parameter", 12, None,
+    Variable("modes", "Integer", "parameter", 16, None,
              "undamped modes in the reduction basis (plus static corrections), 1 ... 200"),
     Variable("preset", "String", "parameter", "full", None, "contact/damping model: 'full' or 'paper'"),
     Variable("freezing", "String", "parameter", "paper", None,
