@@ -36,6 +36,8 @@ class WheelsetRail(Fmi2Slave):
         self.author = type(self).author
         self.description = type(self).description
         self._values = dict(spec.defaults())
+        self._refused = {}
+        self._init_error = None
         self._sim = None
         self._y = dict(spec.initial_outputs())
         for var in spec.VARIABLES:
@@ -60,40 +62,48 @@ class WheelsetRail(Fmi2Slave):
             kw["setter"] = lambda value, n=name: self._set(n, value)
         self.register_variable(cls(name, **kw), nested=False)
 
-    # A bad value raises: the wrapper returns an error status and fmpy raises.  (pythonfmu
-    # 0.7 reports every Python exception as fmi2Fatal; the build step patches its catch
-    # blocks to return fmi2Error, see docs/fmu.md, "Errors".)
+    # No Python exception may reach pythonfmu 0.7's wrapper: it does not release the GIL
+    # state on that path, which breaks a Python host (fmpy) after a few errors.  A bad value
+    # is refused (the previous value stays) and logged at once; every following fmi2DoStep
+    # returns False -- fmi2Error after the build's patch -- with the same message, until the
+    # value is corrected (docs/fmu.md, "Errors").
 
     def _set(self, name, value):
         problem = spec.check_value(name, value, self._values)
         if problem:
-            self._fail(problem)
+            self._refused[name] = problem
+            self.log(f"refused: {problem}", Fmi2Status.error)
+            return
+        self._refused.pop(name, None)
         self._values[name] = value
         if self._sim is not None and name in spec.RUNTIME_INPUTS:
             self._sim.set_inputs(**{spec.RUNTIME_INPUTS[name]: value})
 
-    def _fail(self, message):
-        self.log(message, Fmi2Status.error)
-        raise ValueError(message)
-
     # -- life cycle -------------------------------------------------------------------------
 
     def exit_initialization_mode(self):
+        self._init_error = None
         try:
             self._sim = spec.build_simulation(self._values, self.resources)
             self._y = self._sim.outputs()
         except Exception as exc:  # WheelsetError carries the field/value/range message
             self._sim = None
-            self._fail(f"initialisation failed: {exc}")
+            self._init_error = f"initialisation failed: {exc}"
+            self.log(self._init_error, Fmi2Status.error)
 
     def do_step(self, current_time, step_size):
-        if self._sim is None:
-            self._fail("doStep before a successful initialisation")
+        problem = "; ".join(self._refused.values()) or self._init_error
+        if problem is None and self._sim is None:
+            problem = "the model is not initialised"
+        if problem:
+            self.log(f"doStep at t = {current_time:g} s refused: {problem}", Fmi2Status.error)
+            return False
         try:
             self._sim.step(step_size)
             self._y = self._sim.outputs()
         except Exception as exc:
-            self._fail(f"doStep at t = {current_time:g} s failed: {exc}")
+            self.log(f"doStep at t = {current_time:g} s failed: {exc}", Fmi2Status.error)
+            return False
         return True
 
     # -- state (fmi2GetFMUstate / SetFMUstate / Serialize) ------------------------------------
@@ -110,6 +120,10 @@ class WheelsetRail(Fmi2Slave):
         return spec.state_from_bytes(data)
 
     def _set_fmu_state(self, state):
+        if "invalid" in state:
+            self._init_error = state["invalid"]
+            self.log(state["invalid"], Fmi2Status.error)
+            return
         self._values = dict(state["values"])
         if state.get("runtime") is not None:
             if self._sim is None:

@@ -36,3 +36,15 @@ def default_modes(default_matrices):
     from wheelset_model import solve_modes
 
     return solve_modes(default_matrices, count=12)
+
+
+@pytest.fixture(scope="session")
+def wheelset_fmu(tmp_path_factory):
+    """WheelsetRail.fmu built once for the session (into a temporary folder)."""
+    pytest.importorskip("pythonfmu")
+    from pathlib import Path
+
+    from wheelset_model.fmu_build import build_fmu
+
+    slave = Path(__file__).resolve().parents[1] / "fmu_src" / "wheelset_rail.py"
+    return build_fmu(slave, tmp_path_factory.mktemp("fmu"))

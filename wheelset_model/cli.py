@@ -125,6 +125,30 @@ def cmd_figure(args) -> int:
     return 0
 
 
+def slave_source():
+    """Path of the FMU slave source (``fmu_src/wheelset_rail.py``, installed as
+    ``wheelset_model.fmu_slave``)."""
+    from importlib import resources
+    from pathlib import Path
+
+    try:
+        return Path(str(resources.files("wheelset_model.fmu_slave").joinpath("wheelset_rail.py")))
+    except ModuleNotFoundError:  # running from a source tree without installing
+        return Path(__file__).resolve().parents[1] / "fmu_src" / "wheelset_rail.py"
+
+
+def cmd_build_fmu(args) -> int:
+    from .fmu_build import build_fmu, validate
+
+    fmu = build_fmu(slave_source(), args.out, model_file=args.model)
+    problems = validate(fmu)
+    print(fmu)
+    print("validation: " + ("no problems" if not problems else f"{len(problems)} problem(s)"))
+    for p in problems:
+        print(f"  - {p}")
+    return 0 if not problems else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="wheelset", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -151,6 +175,10 @@ def build_parser() -> argparse.ArgumentParser:
     from .cli_rail import register
 
     FIGURES.update(register(sub, common))
+    b = sub.add_parser("build-fmu", help="build and validate WheelsetRail.fmu (FMI 2.0 co-simulation)")
+    b.add_argument("--model", metavar="FILE", help="model file (TOML) to embed; default: the paper wheelset")
+    b.add_argument("--out", metavar="DIR", default=".", help="output folder (default: current)")
+    b.set_defaults(func=cmd_build_fmu)
     f = sub.add_parser("figure", help="write a figure of the paper as CSV and PNG")
     f.add_argument("name", choices=sorted(FIGURES), help="which figure")
     common(f)

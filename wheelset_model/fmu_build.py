@@ -382,7 +382,7 @@ def _cold_catch_blocks(data: bytes) -> list[tuple[str, int, int]]:
 
 
 def patch_error_status(data: bytes) -> bytes:
-    """Make the wrapper report a Python exception as ``fmi2Error`` instead of ``fmi2Fatal``.
+    """Make the wrapper report errors as ``fmi2Error`` (not ``fmi2Fatal`` / ``fmi2Discard``).
 
     Why: pythonfmu 0.7.0 turns every Python exception in the slave into
     ``cppfmu::FatalError``, so a refused input value (``s0 = 1.5``) comes back as fmi2Fatal
@@ -414,7 +414,34 @@ def patch_error_status(data: bytes) -> bytes:
             for pat in (esi, eax):
                 k = off + blob.index(pat) + 1
                 out[k:k + 4] = _ERROR
+    # fmi2DoStep: ``do_step`` returning False is mapped to fmi2Discard (``mov eax, 2``), which
+    # fmpy's simulate_fmu takes as an early end of the run; a refused step is an error.
+    off, size = _function_extent(data, "fmi2DoStep")
+    blob = data[off:off + size]
+    discard = _MOV_EAX + (2).to_bytes(4, "little")
+    if blob.count(discard) == 1:
+        k = off + blob.index(discard) + 1
+        out[k:k + 4] = _ERROR
+    elif blob.count(_MOV_EAX + _ERROR) != 1:
+        raise FmuBuildError(["fmi2DoStep: the discard status was not found; this wrapper is not "
+                             "the one the status patch was designed for"], "wrapper binary")
     return bytes(out)
+
+
+def _function_extent(data: bytes, name: str) -> tuple[int, int]:
+    """``(file offset, size)`` of the function symbol ``name``."""
+    sections = _elf_sections(data)
+    wanted = name.encode() + b"\0"
+    for sec in (x for x in sections if x.type in (_SHT_SYMTAB, _SHT_DYNSYM)):
+        strtab = sections[sec.link]
+        for k in range(sec.size // sec.entsize):
+            st_name, st_info, _other, shndx, value, size = struct.unpack_from(
+                "<IBBHQQ", data, sec.offset + k * sec.entsize)
+            start = strtab.offset + st_name
+            if (st_info & 0xF) == _STT_FUNC and shndx and size and \
+                    data[start:start + len(wanted)] == wanted:
+                return _file_offset(data, sections, value), size
+    raise FmuBuildError([f"symbol {name} not found"], "wrapper binary")
 
 
 # --------------------------------------------------------------------------------------------
@@ -753,6 +780,9 @@ def build_fmu(slave_file: str | Path, out_dir: str | Path = ".",
         model_text = _resources.files("wheelset_model.data").joinpath(
             "paper_wheelset.toml").read_bytes()
     else:
+        from .modelfile import load_model
+
+        load_model(model_file)  # every problem of the file, named, before anything is built
         model_text = Path(model_file).read_bytes()
 
     with tempfile.TemporaryDirectory(prefix="wheelset_fmu_") as tmp:

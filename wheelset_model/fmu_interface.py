@@ -213,9 +213,14 @@ def state_to_bytes(state: dict) -> bytes:
 
 
 def state_from_bytes(data: bytes) -> dict:
+    """Inverse of :func:`state_to_bytes`.  Never raises (the FMU wrapper cannot take an
+    exception): bytes that are not a wheelset state give ``{"invalid": message}``."""
     import json
 
-    state = json.loads(bytes(data).decode("utf-8"))
+    try:
+        state = json.loads(bytes(data).decode("utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:
+        return {"invalid": f"serialized FMU state: not JSON ({exc})"}
     if not (isinstance(state, dict) and "values" in state and "runtime" in state):
-        raise WheelsetError(["serialized FMU state: not a wheelset state"], "fmi2DeSerializeFMUstate")
+        return {"invalid": "serialized FMU state: not a wheelset state"}
     return state
