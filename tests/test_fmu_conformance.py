@@ -399,3 +399,19 @@ def test_real_fmu_uses_its_bundled_package(real_fmu, tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     where = Path(r.stdout.strip().splitlines()[-1]).resolve()
     assert where.is_relative_to((unzipped / "resources").resolve()), where
+
+
+@on_linux64
+def test_status_patch_turns_fatal_and_discard_into_error():
+    from wheelset_model.fmu_build import _cold_catch_blocks, patch_error_status
+
+    data = WRAPPER.read_bytes()
+    patched = patch_error_status(data)
+    assert len(patched) == len(data) and patch_error_status(patched) == patched
+    changed = [i for i, (a, b) in enumerate(zip(data, patched)) if a != b]
+    blocks = [b for b in _cold_catch_blocks(data)
+              if data[b[1]:b[1] + b[2]].count(bytes.fromhex("b804000000")) == 1]
+    # two immediates (logger status, returned status) per catch block, plus doStep's discard
+    assert len(changed) == 2 * len(blocks) + 1
+    assert len(blocks) >= 20 and all(data[i] == 4 or data[i] == 2 for i in changed)
+    assert all(patched[i] == 3 for i in changed)

@@ -353,7 +353,7 @@ def patch_wrapper_binary(data: bytes) -> bytes:
     out = bytearray(data)
     for off in patch_offsets(data).values():
         out[off] = _RET
-    return patch_error_status(bytes(out))
+    return bytes(out)
 
 
 _MOV_ESI = bytes.fromhex("be")  # mov esi, imm32: the status passed to the logger
@@ -726,7 +726,7 @@ def _rewrite_zip(src: Path, dst: Path, xml: str, patch: bool) -> None:
                 data = xml.encode("utf-8")
             elif (patch and item.filename.startswith("binaries/linux64/")
                   and item.filename.endswith(".so")):
-                data = patch_wrapper_binary(data)
+                data = patch_error_status(patch_wrapper_binary(data))
             zout.writestr(item.filename, data, compress_type=zipfile.ZIP_DEFLATED)
 
 
