@@ -97,6 +97,37 @@ def stability_map(quick):
               f"ratio {t_map / (t_full * n * n):6.3f}")
 
 
+@benchmark
+def modal_solve_vs_ross(quick):
+    """Our modal solve of the default model beside ROSS's run_modal on the same rotor."""
+    from wheelset_model import assemble, solve_modes
+    from wheelset_model.crosscheck_ross import RossNotInstalledError, import_ross, ross_rotor
+    from wheelset_model.modelfile import default_model
+
+    try:
+        import_ross()
+    except RossNotInstalledError as exc:
+        print(f"modal_solve_vs_ross skipped: {exc}")
+        return
+    model = default_model()
+    S, rotor = assemble(model), ross_rotor(model)
+    count = 13  # ROSS reports num_modes // 2 frequencies
+
+    def ross_modes(sparse):
+        rotor.run_modal.cache_clear()  # ROSS memoises run_modal per rotor
+        rotor.run_modal(speed=0, num_modes=2 * count, sparse=sparse)
+
+    ross_modes(False)  # warm-up: ROSS's first run_modal is several times slower
+    repeat = 3 if quick else 10
+    side_by_side(f"default model: build + modes ({count})", lambda: solve_modes(assemble(model), count),
+                 lambda: ross_rotor(model).run_modal(speed=0, num_modes=2 * count, sparse=False),
+                 repeat, "ROSS eig")
+    side_by_side(f"default model: modes ({count}) on built model", lambda: solve_modes(S, count),
+                 lambda: ross_modes(False), repeat, "ROSS eig")
+    side_by_side(f"default model: modes ({count}), ROSS ARPACK", lambda: solve_modes(S, count),
+                 lambda: ross_modes(True), 1 if quick else 3, "ROSS arpack")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repetitions")
