@@ -137,6 +137,15 @@ def slave_source():
         return Path(__file__).resolve().parents[1] / "fmu_src" / "wheelset_rail.py"
 
 
+def cmd_report(args) -> int:
+    from .report import write_report
+
+    path = write_report(args.out, args.model, quick=args.quick, quiet=args.quiet,
+                        fmu=not args.no_fmu)
+    print(path)
+    return 0
+
+
 def cmd_build_fmu(args) -> int:
     from .fmu_build import build_fmu, validate
 
@@ -175,6 +184,14 @@ def build_parser() -> argparse.ArgumentParser:
     from .cli_rail import register
 
     FIGURES.update(register(sub, common))
+    r = sub.add_parser("report", help="the paper end to end: tables beside the published values, "
+                       "figures, the FMU (Markdown + PNG)")
+    r.add_argument("--model", metavar="FILE", help="model file (TOML); default: the paper's wheelset")
+    r.add_argument("--out", metavar="DIR", default="report", help="output folder (default: report)")
+    r.add_argument("--quick", action="store_true", help="coarser sweeps")
+    r.add_argument("--quiet", action="store_true", help="no progress lines")
+    r.add_argument("--no-fmu", action="store_true", help="do not build and check the FMU")
+    r.set_defaults(func=cmd_report)
     b = sub.add_parser("build-fmu", help="build and validate WheelsetRail.fmu (FMI 2.0 co-simulation)")
     b.add_argument("--model", metavar="FILE", help="model file (TOML) to embed; default: the paper wheelset")
     b.add_argument("--out", metavar="DIR", default=".", help="output folder (default: current)")

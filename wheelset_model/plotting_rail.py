@@ -92,3 +92,62 @@ def plot_tracked(tracked, path=None, title="Campbell diagram", xlabel="speed v [
     if path is not None:
         fig.savefig(path, dpi=120)
     return fig
+
+
+def plot_mode_shapes(modal, path=None, count: int = 8, model=None):
+    """Mode shapes along the shaft: the dominant DOF of each mode (v or w for bending,
+    φ for torsion, u for axial), normalised; wheel and bearing positions marked."""
+    plt = _pyplot()
+    modes = [m for m in modal.modes if m.kind != "rigid"][:count]
+    fig, axes = plt.subplots(len(modes), 1, figsize=(8, 1.35 * len(modes) + 0.6), sharex=True)
+    dof = {"vertical": (1, "v"), "longitudinal": (2, "w"), "-": (3, "φ")}
+    for ax, m in zip(np.atleast_1d(axes), modes):
+        k, name = (0, "u") if m.kind == "axial" else dof.get(m.plane, (3, "φ"))
+        y = np.real(m.shape[:, k])
+        y = y / np.max(np.abs(y))
+        ax.plot(modal.x, y, "-", lw=1.6)
+        ax.axhline(0, color="k", lw=0.5)
+        ax.set_ylabel(name, rotation=0, labelpad=10)
+        ax.text(0.01, 0.8, f"{m.frequency_hz:.2f} Hz {m.kind} {m.plane if m.plane != '-' else ''}",
+                transform=ax.transAxes, fontsize=8)
+        ax.set_ylim(-1.3, 1.3)
+        if model is not None:
+            for d in model.discs:
+                ax.axvline(d.position, color="tab:orange", lw=0.8)
+            for b in model.bearings:
+                ax.axvline(b.position, color="tab:green", lw=0.8, ls="--")
+    np.atleast_1d(axes)[-1].set_xlabel("position along the axle x [m] (orange: wheels, green: bearings)")
+    np.atleast_1d(axes)[0].set_title("Mode shapes of the non-rotating wheelset")
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=120)
+    return fig
+
+
+def plot_root_locus(tracked, identified=None, path=None, title="Root locus", real_poles=None):
+    """Tracked direct poles (lines with dots) and FMU-identified poles (crosses), λ/2π
+    plane; ``real_poles`` (λ [1/s] per parameter value) adds the direct real poles."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 5.0))
+    for k, kind in enumerate(tracked.kinds):
+        if k and kind == tracked.kinds[k - 1] and np.allclose(tracked.values[:, k],
+                                                             tracked.values[:, k - 1]):
+            continue  # the second member of a degenerate pair
+        ax.plot(tracked.values[:, k].real, tracked.values[:, k].imag, ".-", lw=1.2, ms=4,
+                label=f"direct: {kind} {tracked.planes[k] if tracked.planes[k] != '-' else ''}")
+    if real_poles is not None:
+        rp = np.asarray(real_poles)
+        ax.plot(rp.real / (2 * np.pi), np.zeros(len(rp)), ".-", color="tab:gray", ms=4,
+                label="direct: slip pole (real)")
+    if identified is not None:
+        for i, (p, z) in enumerate(identified):
+            ax.plot(z.real / (2 * np.pi), z.imag / (2 * np.pi), "k+", ms=6,
+                    label="identified from the FMU" if i == 0 else None)
+    ax.axvline(0, color="k", lw=0.8)
+    ax.set(xlabel="Re λ / 2π [Hz]", ylabel="Im λ / 2π [Hz]", title=title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=120)
+    return fig

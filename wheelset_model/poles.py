@@ -103,6 +103,9 @@ class PoleResult:
         return "\n".join(lines)
 
 
+#: Poles smaller than this [1/s] are the free rotation λ = 0 (round-off ~1e-7 1/s).
+ZERO_POLE = 1e-5
+
 #: Relative tolerance on Re λ (times the spectral radius) below which a pole is marginal.
 STABILITY_TOLERANCE = 1e-10
 
@@ -206,8 +209,10 @@ class ReducedRailModel:
         return sla.eigvals(first_order(M, B, K))
 
     def max_real(self, op: OperatingPoint, e_factor=1.0, g_factor=1.0) -> float:
-        """Largest Re λ [1/s] at ``op``."""
-        return float(self.eigenvalues(op, e_factor, g_factor).real.max())
+        """Largest Re λ [1/s] at ``op``, leaving out the marginal free rotation λ = 0
+        (|λ| < :data:`ZERO_POLE`), so that a stable point reads negative."""
+        lam = self.eigenvalues(op, e_factor, g_factor)
+        return float(lam[np.abs(lam) >= ZERO_POLE].real.max())
 
     def solve(self, op: OperatingPoint, e_factor=1.0, g_factor=1.0) -> PoleResult:
         """Poles at ``op`` with shapes mapped back to the full DOFs."""

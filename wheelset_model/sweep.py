@@ -31,7 +31,8 @@ def _map_rows(args):
 
 @dataclass(frozen=True)
 class StabilityMap:
-    """Largest Re λ [1/s] over a grid: ``max_real[i, j]`` at ``slips[j]``, ``speeds[i]`` [m/s]."""
+    """Largest Re λ [1/s] over a grid: ``max_real[i, j]`` at ``slips[j]``, ``speeds[i]`` [m/s]
+    (the free rotation λ = 0 left out: see :meth:`ReducedRailModel.max_real`)."""
 
     slips: np.ndarray
     speeds: np.ndarray
@@ -39,7 +40,8 @@ class StabilityMap:
 
     @property
     def stable(self) -> np.ndarray:
-        return self.max_real <= 1e-9 * np.maximum(1.0, np.abs(self.max_real))
+        """No pole with Re λ > 0 besides the marginal free rotation λ = 0."""
+        return self.max_real <= 0.0
 
     def to_csv(self) -> str:
         lines = ["speed_kmh," + ",".join(f"s0={s:.6g}" for s in self.slips)]

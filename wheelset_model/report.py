@@ -1,0 +1,220 @@
+"""``wheelset report``: the paper end to end, each table beside the published values.
+
+Writes ``report.md`` with PNG figures and CSV data into one folder.  Sections: Table 1
+(elastic and viscoelastic), Fig. 2, Figs 3–4, Table 2 (paper preset and full model),
+mode shapes, stability map, critical slip, Campbell diagram, root loci (direct and
+identified from the FMU), and the FMU build and checks.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .units import kmh_to_ms
+
+TABLE1_ELASTIC = [(57.83, "bending"), (80.07, "torsion"), (163.6, "bending"), (354.11, "bending")]
+TABLE1_VISCO = [(57.7054, 0.0914), (79.9007, 0.1266), (163.2249, 0.2586), (353.3671, 0.5598)]
+
+
+def _md_table(head, rows):
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+class _Steps:
+    def __init__(self, quiet):
+        self.quiet, self.t0 = quiet, time.perf_counter()
+
+    def __call__(self, what):
+        if not self.quiet:
+            import sys
+
+            print(f"[{time.perf_counter() - self.t0:6.1f} s] {what}", file=sys.stderr, flush=True)
+
+
+def write_report(out: str | Path, model_file=None, quick: bool = False, quiet: bool = False,
+                 fmu: bool = True) -> Path:
+    """Compute everything and write ``out/report.md``; returns its path.
+
+    ``quick`` uses coarser sweeps (for tests); ``fmu=False`` skips building the FMU.
+    """
+    from . import plotting_rail as pr
+    from .assembly import assemble
+    from .modal import solve_modes
+    from .modelfile import load_model
+    from .poles import TABLE2, solve_poles
+    from .rail import OperatingPoint, rail_preset
+    from .sweep import (campbell, critical_slip_curve, root_locus_slip, stability_map)
+    from .viscoelastic_modes import Freezing, solve_viscoelastic_modes
+    from .viscoelastic_sweep import damping_vs_viscosity
+
+    step = _Steps(quiet)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    model = load_model(model_file)
+    S = assemble(model)
+    md = [f"# wheelset report: {model.name}", "",
+          "Every table shows the paper's published value beside ours. Units: Hz unless stated.",
+          ""]
+
+    # -- Table 1, elastic -------------------------------------------------------------------
+    step("Table 1: modes")
+    modal = solve_modes(S, 12)
+    el = [m for m in modal.modes if m.kind != "rigid"]
+    picked = [el[0], el[2], el[3], el[5]]
+    rows = [["1 (rigid rotation)", "0", f"{modal.modes[0].frequency_hz:.4f}", "—", "rigid"]]
+    for (f, kind), m, label in zip(TABLE1_ELASTIC, picked, ["2, 3", "4", "5, 6", "7, 8"]):
+        rows.append([label, f"{f:g}", f"{m.frequency_hz:.4f}",
+                     f"{100 * (m.frequency_hz / f - 1):+.4f} %", f"{m.kind} ({kind})"])
+    md += ["## Table 1, elastic column", "",
+           _md_table(["mode", "paper", "ours", "difference", "kind (paper)"], rows), "",
+           f"Next mode: {el[7].frequency_hz:.2f} Hz ({el[7].kind}); the layout is calibrated "
+           "(docs/calibration.md).", ""]
+    pr.plot_mode_shapes(modal, out / "mode_shapes.png", 8, model)
+    md += ["![mode shapes](mode_shapes.png)", ""]
+
+    # -- Table 1, viscoelastic ----------------------------------------------------------------
+    step("Table 1: viscoelastic")
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        vpaper = solve_viscoelastic_modes(S, freezing=Freezing(), count=12)
+        vmode = solve_viscoelastic_modes(S, freezing=Freezing.per_mode(), count=12)
+    vp = [m for m in vpaper.modes if m.kind != "rigid"]
+    vm = [m for m in vmode.modes if m.kind != "rigid"]
+    rows = []
+    for (fr, fi), a, b, e, label in zip(TABLE1_VISCO, [vp[0], vp[2], vp[3], vp[5]],
+                                        [vm[0], vm[2], vm[3], vm[5]], picked,
+                                        ["2, 3", "4", "5, 6", "7, 8"]):
+        f_el_paper = TABLE1_ELASTIC[["2, 3", "4", "5, 6", "7, 8"].index(label)][0]
+        r_paper, r_ours = fr / f_el_paper, a.frequency_hz / e.frequency_hz
+        rows.append([label, f"{fr:.4f} − {fi:.4f}i", f"{a.frequency_hz:.4f} − {a.damping_hz:.4f}i",
+                     f"{100 * (r_ours / r_paper - 1):+.4f} %", f"{2 * np.pi * fi / fr:.4f}",
+                     f"{a.decrement:.4f}", f"{b.frequency_hz:.3f} − {b.damping_hz:.3f}i",
+                     f"{b.decrement:.4f}"])
+    md += ["## Table 1, viscoelastic column (A = 0.35, α = 0.4, β = 0.05)", "",
+           f"Γ* = {vpaper.gamma_star:.4f} ≥ 1: the relaxed modulus is negative; the kernel is "
+           "not admissible for a causal time-domain model (frequency-domain results only).", "",
+           _md_table(["mode", "paper", "ours (`paper` freezing)", "ω_R/f_el vs paper",
+                      "δ paper", "δ ours", "per-mode freezing", "δ per-mode"], rows), "",
+           "docs/viscoelastic.md explains the `paper` freezing frequency and why per-mode "
+           "freezing gives 7–14× more damping.", ""]
+
+    # -- Fig. 2 ----------------------------------------------------------------------------
+    step("Fig. 2")
+    sweep = damping_vs_viscosity(S, A_values=np.linspace(0.1, 1.0, 4 if quick else 10))
+    sweep.to_csv(out / "fig2_damping_vs_A.csv")
+    sweep.plot(out / "fig2_damping_vs_A.png")
+    lin = sweep.linearity("paper")
+    md += ["## Fig. 2: damping coefficient versus A", "",
+           "![Fig. 2](fig2_damping_vs_A.png)", "",
+           f"Deviation from a straight line (fixed/paper freezing): max "
+           f"{100 * float(np.max(lin)):.3f} % of the largest D_v; the paper says 'linear'. "
+           "D_v grows with mode frequency in both strategies.", ""]
+
+    # -- Figs 3-4 --------------------------------------------------------------------------
+    step("Figs 3–4")
+    from .cli_rail import figure_adhesion
+
+    figure_adhesion(None, out)
+    md += ["## Figs 3–4: adhesion law and its slope (ρ_ad = 0.01)", "",
+           "![Figs 3-4](fig3_fig4_adhesion.png)", ""]
+
+    # -- Table 2 ---------------------------------------------------------------------------
+    step("Table 2")
+    v = kmh_to_ms(40)
+    md += ["## Table 2 (v = 40 km/h), λ/2π", ""]
+    for s0 in (0.009, 0.014):
+        res = solve_poles(S, rail_preset("paper"), OperatingPoint(s0, v))
+        full = solve_poles(S, rail_preset("full"), OperatingPoint(s0, v))
+        ours = [p for p in res.poles if p.kind != "rigid"][:7]
+        rows = [["1 rigid", f"{TABLE2[s0][0][1]:.3g}", f"{res.poles[0].real_hz:.2e}", "—"]]
+        for k, (p, (kind, re, im)) in enumerate(zip(ours, [r for r in TABLE2[s0] if r[0] != "rigid"])):
+            rows.append([f"{k + 2} {kind}", f"{re:.2f} ± {im:.2f}i",
+                         f"{p.real_hz:.3f} ± {p.imag_hz:.3f}i",
+                         f"ΔRe {p.real_hz - re:+.3f}, ΔIm {100 * (p.imag_hz / im - 1):+.3f} %"])
+        slip = [p for p in res.poles if p.kind == "rigid" and abs(p.real_hz) > 1e-3]
+        md += [f"### s0 = {s0}: paper preset, stable = {res.stable} (paper: "
+               f"{'stable' if s0 == 0.009 else 'unstable'})", "",
+               _md_table(["row", "paper", "ours", "difference"], rows), "",
+               f"Not in the paper: the slip pole (free rotation under adhesion) at "
+               f"{slip[0].real_hz:+.2f} Hz (real)." if slip else "", "",
+               f"Full model (every term of eq 28, gyroscopics): stable = {full.stable}; "
+               "first poles: " + ", ".join(f"{p.real_hz:.2f} ± {p.imag_hz:.2f}i ({p.kind})"
+                                           for p in full.poles[1:7]), ""]
+    md += ["Assumptions behind the paper preset and the discussion of the full model: "
+           "docs/rail.md.", ""]
+
+    # -- sweeps ----------------------------------------------------------------------------
+    step("stability map")
+    n = 12 if quick else 40
+    slips = np.linspace(0.001, 0.03, n)
+    speeds = kmh_to_ms(np.linspace(10, 200, n))
+    P = rail_preset("paper")
+    smap = stability_map(S, P, slips, speeds)
+    (out / "stability_map.csv").write_text(smap.to_csv())
+    step("critical slip")
+    crit = critical_slip_curve(S, P, kmh_to_ms(np.linspace(10, 200, 5 if quick else 12)))
+    (out / "critical_slip.csv").write_text(crit.to_csv())
+    pr.plot_stability_map(smap, out / "stability_map.png", crit)
+    pr.plot_critical_slip(crit, out / "critical_slip.png")
+    rows = [[f"{vv * 3.6:.0f}", f"{s:.6f}"] for vv, s in zip(crit.speeds, crit.slips)]
+    md += ["## Stability map and critical slip (paper preset)", "",
+           "![stability map](stability_map.png)", "",
+           _md_table(["v [km/h]", "critical slip of the torsion mode"], rows), "",
+           "The whole falling branch of μ(s) is unstable through the slip pole; the torsion "
+           "mode follows at the critical slip (white dashed line).", ""]
+    step("Campbell diagram")
+    camp = campbell(S, rail_preset("full"), kmh_to_ms(np.linspace(5, 200, 8 if quick else 30)))
+    (out / "campbell.csv").write_text(camp.to_csv())
+    pr.plot_tracked(camp, out / "campbell.png", title="Campbell diagram (full model, s0 = 0.009)")
+    md += ["## Campbell diagram (full model)", "", "![Campbell](campbell.png)", ""]
+
+    # -- FMU -------------------------------------------------------------------------------
+    ident = None
+    if fmu:
+        step("FMU: build and check")
+        from .cli import slave_source
+        from .fmu_build import build_fmu, validate
+        from .identification import compare_fmu_poles
+
+        path = build_fmu(slave_source(), out, model_file=model_file)
+        problems = validate(path)
+        rows = []
+        for s0 in (0.009, 0.014):
+            for method in ("era", "linearise"):
+                c = compare_fmu_poles(path, {"s0": s0, "v": v, "preset": "paper"}, method=method)
+                rows.append([f"{s0}", method, f"{len(c.direct)}", f"{c.max_relative_error:.2e}"])
+        md += ["## The FMU", "", f"`{path.name}`: fmpy validation: "
+               f"{'no problems' if not problems else problems}.", "",
+               _md_table(["s0", "method", "poles compared (< 250 Hz)", "max relative error"], rows),
+               ""]
+        step("root loci (direct and from the FMU)")
+        rl_slips = np.linspace(0.008, 0.03, 5 if quick else 12)
+        ident = []
+        for s in rl_slips:
+            c = compare_fmu_poles(path, {"s0": float(s), "v": v, "preset": "paper"})
+            ident += [(s, z) for z in c.identified]
+    step("root locus")
+    rl_s = np.linspace(0.008, 0.03, 12 if quick else 45)
+    rl = root_locus_slip(S, P, rl_s, v)
+    from .poles import ReducedRailModel
+
+    red = ReducedRailModel(S, P)
+    slip_poles = []
+    for s in rl_s:
+        lam = red.eigenvalues(OperatingPoint(float(s), v))
+        real = lam[(np.abs(lam.imag) < 1e-6) & (np.abs(lam) > 1e-5) & (np.abs(lam) < 2 * np.pi * 100)]
+        slip_poles.append(real[np.argmax(real.real)] if len(real) else np.nan)
+    pr.plot_root_locus(rl, ident, out / "root_locus.png", real_poles=slip_poles,
+                       title="Root locus versus slip s0 = 0.008 … 0.03 (40 km/h, paper preset)")
+    md += ["## Root locus versus slip", "", "![root locus](root_locus.png)", ""]
+    path = out / "report.md"
+    path.write_text("\n".join(md) + "\n")
+    step(f"wrote {path}")
+    return path
