@@ -27,7 +27,9 @@ class _Dask:
 
 @contextlib.contextmanager
 def make_executor(workers: int = 1, scheduler: str | None = None):
-    """``workers`` local processes (1: serial) or a dask scheduler address.
+    """``workers`` local processes (1: serial), or dask: ``scheduler`` is a scheduler
+    address (``tcp://host:8786``) or ``"local"`` for a dask LocalCluster of ``workers``
+    processes started and stopped here.
 
     Raises
     ------
@@ -40,11 +42,20 @@ def make_executor(workers: int = 1, scheduler: str | None = None):
         except ImportError:
             raise WheelsetError(["--scheduler needs dask.distributed: pip install 'wheelset[dask]'"],
                                 "executor") from None
+        cluster = None
+        if scheduler == "local":
+            from distributed import LocalCluster
+
+            cluster = LocalCluster(n_workers=max(workers, 1), threads_per_worker=1,
+                                   processes=True, dashboard_address=None)
+            scheduler = cluster.scheduler_address
         client = Client(scheduler)
         try:
             yield _Dask(client)
         finally:
             client.close()
+            if cluster is not None:
+                cluster.close()
         return
     if not (isinstance(workers, int) and workers >= 1):
         raise WheelsetError([f"workers = {workers!r}: must be an integer >= 1"], "executor")
