@@ -128,6 +128,76 @@ def modal_solve_vs_ross(quick):
                  lambda: ross_modes(True), 1 if quick else 3, "ROSS arpack")
 
 
+@benchmark
+def fmu_dostep(quick):
+    """doStep of WheelsetRail.fmu against an empty pythonfmu FMU with the same interface,
+    same call sequence (set 4 inputs, doStep, get 11 outputs), interleaved rounds."""
+    import tempfile
+
+    import numpy as np
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    from wheelset_model.fmu_build import build_fmu
+    from wheelset_model.linear_model import OUTPUTS
+
+    root = Path(__file__).resolve().parents[1]
+    with tempfile.TemporaryDirectory() as tmp:
+        fmus = {"wheelset": build_fmu(root / "fmu_src" / "wheelset_rail.py", Path(tmp) / "w"),
+                "empty": build_fmu(Path(__file__).with_name("empty_slave.py"), Path(tmp) / "e")}
+        inst = {}
+        for name, path, preset in (("empty", fmus["empty"], "paper"),
+                                   ("paper", fmus["wheelset"], "paper"),
+                                   ("full", fmus["wheelset"], "full")):
+            d = extract(str(path), str(Path(tmp) / (name + "_x")))
+            md = read_model_description(d)
+            vr = {v.name: v.valueReference for v in md.modelVariables}
+            f = FMU2Slave(guid=md.guid, unzipDirectory=d,
+                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+            f.instantiate()
+            f.setupExperiment(startTime=0.0)
+            f.enterInitializationMode()
+            f.setString([vr["preset"]], [preset])
+            f.exitInitializationMode()
+            inst[name] = (f, [vr[n] for n in ("s0", "v", "A", "torque_excitation")],
+                          [vr[n] for n in OUTPUTS] + [vr["max_pole_real"]],
+                          [vr[n] for n in OUTPUTS])
+
+        def run(name, n, varying, poles=True):
+            f, vin, vout_all, vout_phys = inst[name]
+            vout = vout_all if poles else vout_phys
+            t, h = 0.0, 1e-3
+            start = time.perf_counter()
+            for k in range(n):
+                s0 = 0.009 + 1e-6 * (k % 500) if varying else 0.009
+                v = 11.11 + 1e-4 * (k % 500) if varying else 11.11
+                f.setReal(vin, [s0, v, 0.0, 10.0])
+                f.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+                f.getReal(vout)
+                t += h
+            return (time.perf_counter() - start) / n
+
+        n = 2000 if quick else 20000
+        for preset in ("paper", "full"):
+            for varying in (False, True):
+                ours, ref = [], []
+                m = n // 20 if varying else n
+                for _ in range(5):
+                    ref.append(run("empty", m, varying))
+                    ours.append(run(preset, m, varying))
+                a, b = float(np.median(ours)), float(np.median(ref))
+                label = "s0, v change every step" if varying else "constant inputs"
+                print(f"FMU doStep, {preset:<5} ({label:<23})  ours {a * 1e6:8.1f} µs   "
+                      f"empty FMU {b * 1e6:6.1f} µs   ratio {a / b:6.2f}")
+                if varying:
+                    a = float(np.median([run(preset, m, True, poles=False) for _ in range(3)]))
+                    print(f"FMU doStep, {preset:<5} (s0, v change, poles not read)  ours "
+                          f"{a * 1e6:8.1f} µs")
+        for f, *_ in inst.values():
+            f.terminate()
+            f.freeInstance()
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repetitions")

@@ -69,6 +69,8 @@ class WheelsetRail(Fmi2Slave):
     # value is corrected (docs/fmu.md, "Errors").
 
     def _set(self, name, value):
+        if value == self._values[name] and name not in self._refused:
+            return  # unchanged (masters set every input at every step)
         problem = spec.check_value(name, value, self._values)
         if problem:
             self._refused[name] = problem

@@ -81,8 +81,9 @@ def test_viscoelastic_realisation_has_frozen_eigenvalues(default_matrices, paper
 
 def test_outputs_and_steady_values(paper_model):
     sim = CoSimulation(paper_model, 0.009, V40)
-    out = sim.outputs()
+    out = sim.outputs().complete()
     assert set(out) == set(OUTPUTS) | {"max_pole_real", "stable"}
+    assert out["stable"] is True and out["max_pole_real"] < 1e-6  # λ = 0: marginal
     assert out["slip_left"] == 0.009 and out["wheel_twist"] == 0.0
     from wheelset_model.adhesion import adhesion_coefficient
 

@@ -79,6 +79,9 @@ _PAR = [
     Variable("preset", "String", "parameter", "full", None, "contact/damping model: 'full' or 'paper'"),
     Variable("freezing", "String", "parameter", "paper", None,
              "freezing of the complex modulus: 'paper' or 'fixed'"),
+    Variable("contact_model", "String", "parameter", "linear", None,
+             "longitudinal adhesion force: 'linear' (eq 27) or 'nonlinear' (full law eq 20 "
+             "at the actual slips, docs/nonlinear.md)"),
 ]
 VARIABLES = tuple(_IN + _OUT + _PAR)
 BY_NAME = {v.name: v for v in VARIABLES}
@@ -101,6 +104,24 @@ def _num(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
+#: name -> (predicate, allowed range as text); checked on every fmi2SetReal
+_RULES = {
+    "s0": (lambda x: abs(x) < 1, "|s0| < 1"),
+    "v": (lambda x: x >= MIN_SPEED, f">= {MIN_SPEED:.6g} m/s (1 km/h); creep damping f_ij/v "
+          "is unbounded at standstill"),
+    "A": (lambda x: x >= 0, ">= 0 (0: elastic shaft)"),
+    "alpha": (lambda x: 0 < x < 1, "0 < alpha < 1"),
+    "beta": (lambda x: x > 0, "> 0 [1/s]"),
+    "N0": (lambda x: x >= 0, ">= 0 [N]"),
+    "r": (lambda x: x > 0, "> 0 [m]"),
+    "rho_ad": (lambda x: x > 0, "> 0"),
+    "rayleigh_a": (lambda x: x >= 0, ">= 0 [1/s]"),
+    "rayleigh_b": (lambda x: x >= 0, ">= 0 [s]"),
+    "freezing_frequency": (lambda x: x > 0, "> 0 [rad/s]"),
+    "torque_position": (lambda x: x >= 0, ">= 0 [m] (and on the shaft)"),
+}
+
+
 def check_value(name: str, value, values: dict | None = None) -> str | None:
     """The problem with setting ``name`` to ``value`` (None when fine): names the variable,
     the value and the allowed range."""
@@ -108,31 +129,17 @@ def check_value(name: str, value, values: dict | None = None) -> str | None:
     if var is None:
         return f"{name}: unknown variable"
     if var.kind == "String":
-        allowed = {"preset": ("full", "paper"), "freezing": ("paper", "fixed")}[name]
+        allowed = {"preset": ("full", "paper"), "freezing": ("paper", "fixed"),
+                   "contact_model": ("linear", "nonlinear")}[name]
         return None if value in allowed else f"{name} = {value!r}: must be one of {allowed}"
     if var.kind == "Integer":
         ok = isinstance(value, int) and 1 <= value <= 200
         return None if ok else f"{name} = {value!r}: must be an integer in [1, 200]"
     if not _num(value):
         return f"{name} = {value!r}: must be a finite number"
-    rules = {
-        "s0": (abs(value) < 1, "|s0| < 1"),
-        "v": (value >= MIN_SPEED, f">= {MIN_SPEED:.6g} m/s (1 km/h); creep damping f_ij/v is "
-              "unbounded at standstill"),
-        "A": (value >= 0, ">= 0 (0: elastic shaft)"),
-        "alpha": (0 < value < 1, "0 < alpha < 1"),
-        "beta": (value > 0, "> 0 [1/s]"),
-        "N0": (value >= 0, ">= 0 [N]"),
-        "r": (value > 0, "> 0 [m]"),
-        "rho_ad": (value > 0, "> 0"),
-        "rayleigh_a": (value >= 0, ">= 0 [1/s]"),
-        "rayleigh_b": (value >= 0, ">= 0 [s]"),
-        "freezing_frequency": (value > 0, "> 0 [rad/s]"),
-        "torque_position": (value >= 0, ">= 0 [m] (and on the shaft)"),
-    }
-    ok, rng = rules.get(name, (True, ""))
-    if not ok:
-        return f"{name} = {value!r}: must be {rng}"
+    rule = _RULES.get(name)
+    if rule is not None and not rule[0](value):
+        return f"{name} = {value!r}: must be {rule[1]}"
     if name == "A" and value > 0 and values is not None:
         return _modulus_problem(value, values)
     return None
@@ -182,7 +189,8 @@ def build_simulation(values: dict, resources: str | None = None):
                                   alpha=values["alpha"], beta=values["beta"],
                                   freezing=_freezing(values),
                                   torque_position=values["torque_position"])
-        sim = CoSimulation(lin, values["s0"], values["v"], values["A"])
+        sim = CoSimulation(lin, values["s0"], values["v"], values["A"],
+                           contact_model=values.get("contact_model", "linear"))
         sim.set_inputs(**{n: values[n] for n in INPUTS})
     return sim
 

@@ -27,6 +27,30 @@ from .units import KMH_PER_MS
 CACHE_SIZE = 8
 
 
+class Outputs(dict):
+    """Output values by name; ``max_pole_real`` and ``stable`` are filled in on first read
+    (they need an eigen-solution of the operating point)."""
+
+    def __init__(self, items, om: OperatingModel):
+        super().__init__(items)
+        self._om = om
+
+    def __missing__(self, key):
+        if key == "max_pole_real":
+            value = self._om.max_real
+        elif key == "stable":
+            value = self._om.stable
+        else:
+            raise KeyError(key)
+        self[key] = value
+        return value
+
+    def complete(self) -> dict:
+        """A plain dict with every output."""
+        self["max_pole_real"], self["stable"]  # noqa: B018 - fill the lazy entries
+        return dict(self)
+
+
 @dataclass
 class RuntimeState:
     """Everything that evolves: the FMU state of get/set/serialise."""
@@ -47,13 +71,26 @@ class CoSimulation:
     model : LinearWheelsetModel
     s0, v, A : float
         Initial operating point: slip [1], speed [m/s], viscosity [1] (0: elastic).
+    contact_model : str
+        ``linear`` (exact ZOH of eq 27) or ``nonlinear`` (the full adhesion law at the
+        actual slips, exponential substeps: :mod:`wheelset_model.nonlinear`).
     """
 
     def __init__(self, model: LinearWheelsetModel, s0: float = 0.009,
-                 v: float = 40.0 / KMH_PER_MS, A: float = 0.0):
+                 v: float = 40.0 / KMH_PER_MS, A: float = 0.0, contact_model: str = "linear"):
         self.model = model
+        self._nonlinear = None
+        if contact_model == "nonlinear":
+            from .nonlinear import NonlinearIntegrator, NonlinearWheelsetModel
+
+            self._nonlinear = NonlinearIntegrator(NonlinearWheelsetModel(model))
+        elif contact_model != "linear":
+            raise WheelsetError([f"contact_model = {contact_model!r}: must be 'linear' or "
+                                 "'nonlinear'"], "contact model")
         self._cache: OrderedDict = OrderedDict()
         self._op_cache: OrderedDict = OrderedDict()
+        self._last = None  # (key, (om, Φ, Γ)) of the last step
+        self._y = None  # (om, y) after the last step
         self.state = RuntimeState(0.0, np.zeros(2 * model.m), s0, v, A, np.zeros(len(INPUTS)))
         self.operating_model()  # validates the initial point
 
@@ -63,6 +100,9 @@ class CoSimulation:
         """The state-space model at the current (s0, v, A), cached."""
         st = self.state
         key = (st.s0, st.v, st.A)
+        last = self._last
+        if last is not None and last[0][:3] == key:
+            return last[1][0]
         om = self._op_cache.get(key)
         if om is None:
             om = self.model.at(st.s0, st.v, st.A)
@@ -97,17 +137,23 @@ class CoSimulation:
     # -- stepping -------------------------------------------------------------------------
 
     def _discrete(self, h: float):
+        """(operating model, Φ, Γ) for the current inputs and step ``h``; the last entry
+        is kept aside so that constant inputs cost one tuple comparison."""
         st = self.state
         key = (st.s0, st.v, st.A, h)
+        last = self._last
+        if last is not None and last[0] == key:
+            return last[1]
         hit = self._cache.get(key)
         if hit is None:
             om = self.operating_model()
-            hit = discretise(om.A, om.B, h)
+            hit = (om, *discretise(om.A, om.B, h))
             self._cache[key] = hit
             if len(self._cache) > CACHE_SIZE:
                 self._cache.popitem(last=False)
         else:
             self._cache.move_to_end(key)
+        self._last = (key, hit)
         return hit
 
     def step(self, h: float) -> None:
@@ -116,34 +162,45 @@ class CoSimulation:
         Raises
         ------
         WheelsetError
-            For h ≤ 0 or non-finite, an invalid operating point, or a state that is no
-            longer finite (the state is then left unchanged).
+            For h ≤ 0 or non-finite, an invalid operating point, a state that is no longer
+            finite, or a slip run-away beyond |s| < 1 (the state is then left unchanged).
         """
         if not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0):
             raise WheelsetError([f"step size = {h!r} s: must be a finite number > 0"], "doStep")
-        Phi, Gam = self._discrete(float(h))
-        x = Phi @ self.state.x + Gam @ self.state.u
-        if not np.all(np.isfinite(x)):
-            raise WheelsetError([f"state is no longer finite after the step at t = "
-                                 f"{self.state.time:g} s (growth beyond floating point range)"],
-                                "doStep")
-        om = self.operating_model()
-        slips = om.C[1:3] @ x + om.y0[1:3]
-        if np.any(np.abs(slips) >= 1.0):
-            raise WheelsetError([f"slip run-away at t = {self.state.time + h:g} s: slip_left = "
-                                 f"{slips[0]:.6g}, slip_right = {slips[1]:.6g}; the linearised "
+        om, Phi, Gam = self._discrete(float(h))
+        st = self.state
+        if self._nonlinear is not None:  # raises WheelsetError on slip run-away
+            x = self._nonlinear.advance(st.x, st.u, st.s0, st.v, st.A, float(h), st.time)
+        else:
+            x = Phi @ st.x + Gam @ st.u
+        y = om.C @ x + om.D @ st.u + om.y0
+        if not (np.isfinite(x).all() and abs(y[1]) < 1.0 and abs(y[2]) < 1.0):
+            if not np.isfinite(x).all():
+                raise WheelsetError([f"state is no longer finite after the step at t = "
+                                     f"{st.time:g} s (growth beyond floating point range)"],
+                                    "doStep")
+            raise WheelsetError([f"slip run-away at t = {st.time + h:g} s: slip_left = "
+                                 f"{y[1]:.6g}, slip_right = {y[2]:.6g}; the linearised "
                                  "model is valid only for |s| < 1 (the state is left at the "
                                  "start of the step)"], "doStep")
-        self.state.x = x
-        self.state.time += h
+        st.x = x
+        st.time += h
+        self._y = (om, y)
 
-    def outputs(self) -> dict[str, float]:
-        """Current outputs (``OUTPUTS`` names, SI) plus ``max_pole_real`` [1/s] and ``stable``."""
+    def outputs(self) -> "Outputs":
+        """Current outputs (``OUTPUTS`` names, SI) plus ``max_pole_real`` [1/s] and ``stable``
+        (these two are computed when first read)."""
         om = self.operating_model()
-        y = om.C @ self.state.x + om.D @ self.state.u + om.y0
-        out = dict(zip(OUTPUTS, map(float, y)))
-        out["max_pole_real"] = om.max_real
-        out["stable"] = om.stable
+        cached = self._y
+        if cached is not None and cached[0] is om:
+            y = cached[1]
+        else:
+            y = om.C @ self.state.x + om.D @ self.state.u + om.y0
+        out = Outputs(zip(OUTPUTS, y.tolist()), om)
+        if self._nonlinear is not None:  # the full law at the actual slips (eq 23)
+            st = self.state
+            fl, fr = self._nonlinear.adhesion_forces(st.x, st.s0, st.v, st.A).tolist()
+            out["adhesion_force_left"], out["adhesion_force_right"] = fl, fr
         return out
 
     # -- state ------------------------------------------------------------------------------
@@ -159,6 +216,7 @@ class CoSimulation:
                                  f"{self.state.x.size}"], "setFMUstate")
         self.state = RuntimeState(state.time, state.x.copy(), state.s0, state.v, state.A,
                                   state.u.copy())
+        self._y = None
 
     def reset(self, s0=None, v=None, A=None) -> None:
         """Back to t = 0, x = 0, u = 0 (operating point kept unless given)."""
@@ -166,3 +224,4 @@ class CoSimulation:
         self.state = RuntimeState(0.0, np.zeros_like(st.x), st.s0 if s0 is None else s0,
                                   st.v if v is None else v, st.A if A is None else A,
                                   np.zeros_like(st.u))
+        self._y = None

@@ -126,7 +126,7 @@ def markov_parameters(session: FmuSession, n_steps: int, noise: float = 0.0, see
     return Y
 
 
-def live_channels(Y: np.ndarray, units=None, floor: float = 1e-9) -> np.ndarray:
+def live_channels(Y: np.ndarray, units=None, floor: float = 1e-6) -> np.ndarray:
     """Drop output channels that carry only round-off: an output whose peak is below
     ``floor`` times the largest peak among outputs of the same unit (e.g. the longitudinal
     wheel displacement when nothing excites the longitudinal plane).  Scaling such a channel

@@ -42,6 +42,7 @@ is the elastic shaft.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg as sla
@@ -50,7 +51,7 @@ from scipy.optimize import linear_sum_assignment
 from .assembly import SystemMatrices
 from .errors import WheelsetError
 from .rail import OperatingPoint, RailParameters, contact_terms, creep_for
-from .statespace import AffineModel, first_order, ritz_basis
+from .statespace import AffineModel, contact_dofs, first_order, ritz_basis
 from .viscoelastic import Kernel, ViscoelasticMaterial
 from .viscoelastic_modes import Freezing
 
@@ -79,10 +80,8 @@ class OperatingModel:
     y0 : ndarray
         Output at x = 0, u = 0: steady slips s0 and forces μ0·N0 [1, N].
     poles : ndarray
-        Eigenvalues of A [1/s] (physical frozen roots for a viscoelastic shaft).
-    max_real : float
-        max Re(poles) [1/s].
-    stable : bool
+        Eigenvalues of A [1/s] (physical frozen roots for a viscoelastic shaft); computed
+        on first use, like ``max_real`` [1/s] and ``stable``.
     gamma_star : float or None
         Γ* of the kernel (None for the elastic shaft).
     """
@@ -92,12 +91,24 @@ class OperatingModel:
     C: np.ndarray
     D: np.ndarray
     y0: np.ndarray
-    poles: np.ndarray
-    max_real: float
-    stable: bool
     gamma_star: float | None
     operating_point: OperatingPoint
     viscosity: float
+
+    # the poles are computed when first asked for: a master that changes s0 and v at every
+    # step but never reads max_pole_real/stable does not pay for an eigen-solution
+
+    @cached_property
+    def poles(self) -> np.ndarray:
+        return sla.eigvals(self.A)
+
+    @cached_property
+    def max_real(self) -> float:
+        return float(self.poles.real.max())
+
+    @cached_property
+    def stable(self) -> bool:
+        return bool(self.max_real <= 1e-10 * max(np.abs(self.poles).max(), 1.0))
 
 
 class LinearWheelsetModel:
@@ -140,7 +151,7 @@ class LinearWheelsetModel:
         self.matrices, self.params = matrices, params
         self.alpha, self.beta = float(alpha), float(beta)
         self.modes = modes
-        self.basis = Phi = ritz_basis(matrices, modes)
+        self.basis = Phi = ritz_basis(matrices, modes, wheel_dofs=contact_dofs(params))
         self.reduced = AffineModel.from_matrices(matrices, params.longitudinal).project(Phi)
         self.creep = creep_for(matrices, params) if params.lateral else None
         mesh = matrices.mesh
@@ -162,6 +173,8 @@ class LinearWheelsetModel:
         self._disp = {"phiL": row(L_, 3), "phiR": row(R_, 3), "vL": row(L_, 1), "vR": row(R_, 1),
                       "wL": row(L_, 2), "wR": row(R_, 2)}
         self.state_names = tuple([f"eta_dot_{k}" for k in range(m)] + [f"eta_{k}" for k in range(m)])
+        self._rows = self._output_rows()
+        self._D = np.zeros((len(OUTPUTS), len(INPUTS)))
 
     # -- pieces ---------------------------------------------------------------------------
 
@@ -173,30 +186,28 @@ class LinearWheelsetModel:
         e, _ = mat.modulus_factors(self.freezing.fixed_frequency)
         return e
 
-    def _output_matrices(self, terms, op):
-        m = self.m
+    def _output_rows(self):
+        """Constant parts of C: rows per output before scaling by 1/v and b11."""
         d = self._disp
         rL, rR = self.radius
         eq28 = self.params.longitudinal == "eq28"
-        creepL = rL * d["phiL"] - (d["wL"] if eq28 else 0.0)
-        creepR = rR * d["phiR"] - (d["wR"] if eq28 else 0.0)
-        kinL = rL * d["phiL"] - d["wL"]
-        kinR = rR * d["phiR"] - d["wR"]
-        Z = np.zeros(m)
-        b11 = terms.b11
-        rows = [
-            np.r_[Z, d["phiL"] - d["phiR"]],
-            np.r_[kinL / op.speed, Z],
-            np.r_[kinR / op.speed, Z],
-            np.r_[b11 * creepL, Z],
-            np.r_[b11 * creepR, Z],
-            np.r_[Z, d["vL"]], np.r_[Z, d["vR"]],
-            np.r_[Z, d["wL"]], np.r_[Z, d["wR"]],
-        ]
-        C = np.array(rows)
+        Z = np.zeros(self.m)
+        return {
+            "twist": np.r_[Z, d["phiL"] - d["phiR"]],
+            "kinL": np.r_[rL * d["phiL"] - d["wL"], Z],
+            "kinR": np.r_[rR * d["phiR"] - d["wR"], Z],
+            "creepL": np.r_[rL * d["phiL"] - (d["wL"] if eq28 else 0.0), Z],
+            "creepR": np.r_[rR * d["phiR"] - (d["wR"] if eq28 else 0.0), Z],
+            "disp": np.array([np.r_[Z, d[k]] for k in ("vL", "vR", "wL", "wR")]),
+        }
+
+    def _output_matrices(self, terms, op):
+        rows = self._rows
+        C = np.vstack([rows["twist"], rows["kinL"] / op.speed, rows["kinR"] / op.speed,
+                       terms.b11 * rows["creepL"], terms.b11 * rows["creepR"], rows["disp"]])
         F0 = terms.mu0 * self.params.normal_load
         y0 = np.array([0.0, op.slip, op.slip, F0, F0, 0.0, 0.0, 0.0, 0.0])
-        return C, np.zeros((len(OUTPUTS), len(INPUTS))), y0
+        return C, self._D, y0
 
     def at(self, s0: float, v: float, A_visc: float = 0.0) -> OperatingModel:
         """State-space model at slip ``s0`` [1], speed ``v`` [m/s], viscosity ``A_visc`` [1].
@@ -227,11 +238,8 @@ class LinearWheelsetModel:
             # physical frozen roots: conjugate factor, upper half-plane (see module docstring)
             Mc, Bc, Kc = red.system(terms, self.params, np.conj(e), np.conj(e))
             A = self._realise(A, first_order(Mc, Bc, Kc))
-        poles = sla.eigvals(A)
-        mr = float(poles.real.max())
-        stable = bool(mr <= 1e-10 * max(np.abs(poles).max(), 1.0))
         C, D, y0 = self._output_matrices(terms, op)
-        return OperatingModel(A, Bin, C, D, y0, poles, mr, stable, gamma_star, op, float(A_visc))
+        return OperatingModel(A, Bin, C, D, y0, gamma_star, op, float(A_visc))
 
     @staticmethod
     def _realise(A_storage: np.ndarray, A_complex: np.ndarray) -> np.ndarray:

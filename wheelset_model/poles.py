@@ -192,12 +192,12 @@ class ReducedRailModel:
     """
 
     def __init__(self, matrices: SystemMatrices, params: RailParameters, modes: int = 20):
-        from .statespace import ritz_basis
+        from .statespace import contact_dofs, ritz_basis
 
         params.check()
         self.matrices, self.params = matrices, params
         full = AffineModel.from_matrices(matrices, params.longitudinal)
-        self.basis = ritz_basis(matrices, modes)
+        self.basis = ritz_basis(matrices, modes, wheel_dofs=contact_dofs(params))
         self.reduced = full.project(self.basis)
         self.creep = creep_for(matrices, params) if params.lateral else None
         self._M_full = matrices.M

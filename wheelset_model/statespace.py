@@ -106,7 +106,23 @@ def first_order(M: np.ndarray, B: np.ndarray, K: np.ndarray) -> np.ndarray:
     return A
 
 
-def ritz_basis(matrices: SystemMatrices, modes: int = 20, static: bool = True) -> np.ndarray:
+def contact_dofs(params) -> tuple[int, ...]:
+    """Local wheel DOFs (0..5 = u, v, w, phi, theta, psi) on which the contact terms of
+    ``params`` act (eq 28 and its switches)."""
+    dofs = set()
+    if params.longitudinal == "eq28":
+        dofs |= {2, 3}
+    elif params.longitudinal == "torsion":
+        dofs |= {3}
+    if params.lateral:
+        dofs |= {0, 4, 5}
+    if params.vertical:
+        dofs |= {1}
+    return tuple(sorted(dofs))
+
+
+def ritz_basis(matrices: SystemMatrices, modes: int = 20, static: bool = True,
+               wheel_dofs: tuple[int, ...] = tuple(range(6))) -> np.ndarray:
     """M-orthonormal reduction basis: the lowest undamped modes of ``(K_s + K_B, M)``
     enriched with static correction shapes.
 
@@ -124,6 +140,9 @@ def ritz_basis(matrices: SystemMatrices, modes: int = 20, static: bool = True) -
         Number of undamped modes.
     static : bool
         Add the static correction shapes.
+    wheel_dofs : tuple of int
+        Local wheel DOFs that get a static shape (default all six; :func:`contact_dofs`
+        gives the ones a contact model acts on).
 
     Returns
     -------
@@ -138,7 +157,7 @@ def ritz_basis(matrices: SystemMatrices, modes: int = 20, static: bool = True) -
     if not static or modes == n:
         return Phi
     mesh = matrices.mesh
-    dofs = [6 * j + k for j in mesh.disc_nodes for k in range(6)]
+    dofs = [6 * j + k for j in mesh.disc_nodes for k in wheel_dofs]
     dofs += [6 * j + k for j in mesh.bearing_nodes for k in range(3)]
     F = np.zeros((n, len(dofs)))
     F[dofs, np.arange(len(dofs))] = 1.0
