@@ -2,8 +2,8 @@
 
 usage: python build_scripts/build_fmu.py [--model FILE] [--out DIR]
 
-A thin command over :func:`wheelset_model.fmu_build.build_fmu`; ``main(argv)`` is also what
-the ``wheelset build-fmu`` subcommand calls. Exit status 0 when the FMU was written and passes
+The same as ``wheelset build-fmu`` (which it runs), usable from a source tree without
+installing. Exit status 0 when the FMU was written and passes
 validation, 1 otherwise (every problem is printed).
 """
 
@@ -14,7 +14,6 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-SLAVE = ROOT / "fmu_src" / "wheelset_rail.py"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -27,19 +26,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from wheelset_model.fmu_build import FmuBuildError, build_fmu, validate
+    sys.path.insert(0, str(ROOT))  # run from a source tree without installing
+    from wheelset_model.cli import main as wheelset
 
-    try:
-        fmu = build_fmu(SLAVE, args.out, model_file=args.model)
-    except FmuBuildError as exc:
-        print(exc, file=sys.stderr)
-        return 1
-    problems = validate(fmu)
-    print(fmu)
-    print("validation: " + ("no problems" if not problems else f"{len(problems)} problem(s)"))
-    for p in problems:
-        print(f"  - {p}")
-    return 0 if not problems else 1
+    argv = ["build-fmu", "--out", args.out] + (["--model", args.model] if args.model else [])
+    return wheelset(argv)
 
 
 if __name__ == "__main__":

@@ -214,19 +214,26 @@ def _elf_sections(data: bytes) -> list[_Section]:
     return sections
 
 
-def _symbol_address(data: bytes, sections: list[_Section], name: str) -> int | None:
-    wanted = name.encode()
-    for kind in (_SHT_SYMTAB, _SHT_DYNSYM):  # .symtab is complete; .dynsym if stripped
+def _function_symbols(data: bytes, sections: list[_Section], kinds=(_SHT_SYMTAB, _SHT_DYNSYM)):
+    """Yield ``(name, value, size)`` of the defined function symbols, table by table."""
+    for kind in kinds:
         for sec in (s for s in sections if s.type == kind):
             strtab = sections[sec.link]
             for k in range(sec.size // sec.entsize):
-                st_name, st_info, _other, shndx, value, _size = struct.unpack_from(
+                st_name, st_info, _other, shndx, value, size = struct.unpack_from(
                     "<IBBHQQ", data, sec.offset + k * sec.entsize)
                 if (st_info & 0xF) != _STT_FUNC or shndx == 0 or value == 0:
                     continue
                 start = strtab.offset + st_name
-                if data[start:start + len(wanted) + 1] == wanted + b"\0":
-                    return value
+                yield data[start:data.index(b"\0", start)], value, size
+
+
+def _symbol_address(data: bytes, sections: list[_Section], name: str) -> int | None:
+    wanted = name.encode()
+    # .symtab is complete; .dynsym if stripped
+    for sym, value, _size in _function_symbols(data, sections):
+        if sym == wanted:
+            return value
     return None
 
 
@@ -367,17 +374,10 @@ def _cold_catch_blocks(data: bytes) -> list[tuple[str, int, int]]:
     blocks of the wrapper's FMI entry points."""
     sections = _elf_sections(data)
     found = []
-    for sec in (x for x in sections if x.type == _SHT_SYMTAB):
-        strtab = sections[sec.link]
-        for k in range(sec.size // sec.entsize):
-            st_name, st_info, _other, shndx, value, size = struct.unpack_from(
-                "<IBBHQQ", data, sec.offset + k * sec.entsize)
-            if (st_info & 0xF) != _STT_FUNC or shndx == 0 or not size:
-                continue
-            start = strtab.offset + st_name
-            name = data[start:data.index(b"\0", start)].decode("ascii", "replace")
-            if name.startswith("fmi2") and name.endswith(".cold"):
-                found.append((name, _file_offset(data, sections, value), size))
+    for sym, value, size in _function_symbols(data, sections, kinds=(_SHT_SYMTAB,)):
+        name = sym.decode("ascii", "replace")
+        if size and name.startswith("fmi2") and name.endswith(".cold"):
+            found.append((name, _file_offset(data, sections, value), size))
     return sorted(found)
 
 
@@ -431,16 +431,9 @@ def patch_error_status(data: bytes) -> bytes:
 def _function_extent(data: bytes, name: str) -> tuple[int, int]:
     """``(file offset, size)`` of the function symbol ``name``."""
     sections = _elf_sections(data)
-    wanted = name.encode() + b"\0"
-    for sec in (x for x in sections if x.type in (_SHT_SYMTAB, _SHT_DYNSYM)):
-        strtab = sections[sec.link]
-        for k in range(sec.size // sec.entsize):
-            st_name, st_info, _other, shndx, value, size = struct.unpack_from(
-                "<IBBHQQ", data, sec.offset + k * sec.entsize)
-            start = strtab.offset + st_name
-            if (st_info & 0xF) == _STT_FUNC and shndx and size and \
-                    data[start:start + len(wanted)] == wanted:
-                return _file_offset(data, sections, value), size
+    for sym, value, size in _function_symbols(data, sections):
+        if sym == name.encode() and size:
+            return _file_offset(data, sections, value), size
     raise FmuBuildError([f"symbol {name} not found"], "wrapper binary")
 
 
