@@ -96,7 +96,11 @@ def _figure_damping_vs_A(args, out) -> dict:
     from .assembly import assemble
     from .viscoelastic_sweep import damping_vs_viscosity
 
-    sweep = damping_vs_viscosity(assemble(_load(args)))
+    from .progress import progress_bar
+
+    S = assemble(_load(args))
+    with progress_bar(2 * 19, "Fig. 2 sweep", disable=args.json) as bar:
+        sweep = damping_vs_viscosity(S, progress=bar)
     csv_path, png_path = out / "fig2_damping_vs_A.csv", out / "fig2_damping_vs_A.png"
     sweep.to_csv(csv_path)
     sweep.plot(png_path)
@@ -181,9 +185,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="freezing frequency of the fixed strategy [rad/s]")
     m.set_defaults(func=cmd_modes)
 
+    from .cli_nonlinear import register as register_nonlinear
     from .cli_rail import register
 
     FIGURES.update(register(sub, common))
+    register_nonlinear(sub, common)
     r = sub.add_parser("report", help="the paper end to end: tables beside the published values, "
                        "figures, the FMU (Markdown + PNG)")
     r.add_argument("--model", metavar="FILE", help="model file (TOML); default: the paper's wheelset")

@@ -90,7 +90,7 @@ class DampingSweep:
 def damping_vs_viscosity(matrices: SystemMatrices, A_values=FIG2_A, alpha: float = 0.4,
                          beta: float = 0.05,
                          strategies: tuple[Freezing, ...] = (Freezing(), Freezing.per_mode()),
-                         count: int = 8) -> DampingSweep:
+                         count: int = 8, progress=None) -> DampingSweep:
     """D_v versus A for the lowest ``count`` modes (Fig. 2), one curve per distinct mode.
 
     Parameters
@@ -104,6 +104,8 @@ def damping_vs_viscosity(matrices: SystemMatrices, A_values=FIG2_A, alpha: float
         Default: the ``paper`` preset (fixed ω_f) and ``per-mode``.
     count : int
         Modes solved; rigid modes and the second member of each pair are not plotted.
+    progress : callable, optional
+        Called with 1 after each (strategy, A) point.
     """
     A = np.asarray(A_values, dtype=float)
     problems = []
@@ -120,6 +122,8 @@ def damping_vs_viscosity(matrices: SystemMatrices, A_values=FIG2_A, alpha: float
             for a in A:
                 mat = ViscoelasticMaterial(Kernel(float(a), alpha, beta))
                 res = solve_viscoelastic_modes(matrices, mat, fz, count)
+                if progress:
+                    progress(1)
                 keep, seen = [], set()
                 for m in res.modes:
                     key = round(m.elastic_frequency_hz, 6)
