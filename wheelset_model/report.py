@@ -176,7 +176,7 @@ def write_report(out: str | Path, model_file=None, quick: bool = False, quiet: b
     md += ["## Campbell diagram (full model)", "", "![Campbell](campbell.png)", ""]
 
     # -- FMU -------------------------------------------------------------------------------
-    ident = None
+    ident = ident_v = None
     if fmu:
         step("FMU: build and check")
         from .cli import slave_source
@@ -195,13 +195,17 @@ def write_report(out: str | Path, model_file=None, quick: bool = False, quiet: b
                _md_table(["s0", "method", "poles compared (< 250 Hz)", "max relative error"], rows),
                ""]
         step("root loci (direct and from the FMU)")
-        rl_slips = np.linspace(0.008, 0.03, 5 if quick else 12)
+        rl_slips = np.linspace(0.0, 0.03, 5 if quick else 13)
         ident = []
         for s in rl_slips:
             c = compare_fmu_poles(path, {"s0": float(s), "v": v, "preset": "paper"})
             ident += [(s, z) for z in c.identified]
+        ident_v = []
+        for vv in kmh_to_ms(np.linspace(10, 200, 4 if quick else 10)):
+            c = compare_fmu_poles(path, {"s0": 0.014, "v": float(vv), "preset": "paper"})
+            ident_v += [(vv, z) for z in c.identified]
     step("root locus")
-    rl_s = np.linspace(0.008, 0.03, 12 if quick else 45)
+    rl_s = np.linspace(0.0, 0.03, 12 if quick else 61)
     rl = root_locus_slip(S, P, rl_s, v)
     from .poles import ReducedRailModel
 
@@ -212,8 +216,20 @@ def write_report(out: str | Path, model_file=None, quick: bool = False, quiet: b
         real = lam[(np.abs(lam.imag) < 1e-6) & (np.abs(lam) > 1e-5) & (np.abs(lam) < 2 * np.pi * 100)]
         slip_poles.append(real[np.argmax(real.real)] if len(real) else np.nan)
     pr.plot_root_locus(rl, ident, out / "root_locus.png", real_poles=slip_poles,
-                       title="Root locus versus slip s0 = 0.008 … 0.03 (40 km/h, paper preset)")
-    md += ["## Root locus versus slip", "", "![root locus](root_locus.png)", ""]
+                       title="Root locus versus slip s0 = 0 … 0.03 (40 km/h, paper preset)")
+    step("root locus versus speed")
+    from .sweep import track_poles
+
+    rv_speeds = kmh_to_ms(np.linspace(10, 200, 10 if quick else 39))
+    rv = track_poles([red.solve(OperatingPoint(0.014, float(vv))) for vv in rv_speeds],
+                     rv_speeds * 3.6, "speed_kmh")
+    pr.plot_root_locus(rv, ident_v if fmu else None, out / "root_locus_speed.png",
+                       title="Root locus versus speed v = 10 … 200 km/h (s0 = 0.014, paper preset)")
+    md += ["## Root loci", "",
+           "Lines: direct solution (tracked by mode shape); crosses: poles identified from the "
+           "FMU as a black box (one-step linearisation through its states).", "",
+           "![root locus](root_locus.png)", "", "![root locus versus speed](root_locus_speed.png)",
+           ""]
     path = out / "report.md"
     path.write_text("\n".join(md) + "\n")
     step(f"wrote {path}")
