@@ -15,6 +15,14 @@ def _pyplot():
     return plt
 
 
+def _finish(fig, path=None, dpi: int = 120):
+    """Tight layout, save when ``path`` is given (format from the suffix), return ``fig``."""
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=dpi)
+    return fig
+
+
 def plot_damping_vs_A(sweep, path: str | Path | None = None):
     """Fig. 2: damping coefficient D_v [Hz] versus viscosity parameter A, one panel per
     freezing strategy, one line per mode.
@@ -43,10 +51,7 @@ def plot_damping_vs_A(sweep, path: str | Path | None = None):
         ax.set_title(f"{titles.get(strategy, strategy)}; α = {sweep.alpha:g}, β = {sweep.beta:g}")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=120)
-    return fig
+    return _finish(fig, path)
 
 
 __all__ = ["plot_damping_vs_A"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .plotting import _pyplot
+from .plotting import _finish, _pyplot
 
 
 def plot_adhesion(slips, speeds_kmh, mu, slope, path=None, rho=None):
@@ -25,10 +25,7 @@ def plot_adhesion(slips, speeds_kmh, mu, slope, path=None, rho=None):
     for ax in (a1, a2):
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=120)
-    return fig
+    return _finish(fig, path)
 
 
 def plot_stability_map(smap, path=None, critical=None):
@@ -48,10 +45,7 @@ def plot_stability_map(smap, path=None, critical=None):
         ax.plot(critical.slips, critical.speeds * 3.6, "w--", lw=1.5, label="torsion: critical slip")
         ax.legend(loc="upper right", fontsize=8)
     ax.set(xlabel="slip s0 [-]", ylabel="speed v [km/h]", title="Stability map (black: Re λ = 0)")
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=120)
-    return fig
+    return _finish(fig, path)
 
 
 def plot_critical_slip(curve, path=None):
@@ -61,10 +55,7 @@ def plot_critical_slip(curve, path=None):
     ax.set(xlabel="speed v [km/h]", ylabel="critical slip s0_crit [-]",
            title="Torsion mode: onset of instability")
     ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=120)
-    return fig
+    return _finish(fig, path)
 
 
 def plot_tracked(tracked, path=None, title="Campbell diagram", xlabel="speed v [km/h]",
@@ -88,10 +79,7 @@ def plot_tracked(tracked, path=None, title="Campbell diagram", xlabel="speed v [
     for ax in (a1, a2):
         ax.grid(True, alpha=0.3)
     a1.legend(fontsize=7)
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=120)
-    return fig
+    return _finish(fig, path)
 
 
 def plot_mode_shapes(modal, path=None, count: int = 8, model=None):
@@ -118,10 +106,7 @@ def plot_mode_shapes(modal, path=None, count: int = 8, model=None):
                 ax.axvline(b.position, color="tab:green", lw=0.8, ls="--")
     np.atleast_1d(axes)[-1].set_xlabel("position along the axle x [m] (orange: wheels, green: bearings)")
     np.atleast_1d(axes)[0].set_title("Mode shapes of the non-rotating wheelset")
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=120)
-    return fig
+    return _finish(fig, path)
 
 
 def plot_root_locus(tracked, identified=None, path=None, title="Root locus", real_poles=None):
@@ -147,7 +132,4 @@ def plot_root_locus(tracked, identified=None, path=None, title="Root locus", rea
     ax.set(xlabel="Re λ / 2π [Hz]", ylabel="Im λ / 2π [Hz]", title=title)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=120)
-    return fig
+    return _finish(fig, path)
