@@ -210,3 +210,29 @@ def test_slip_ramp_example_runs(wheelset_fmu):
     t, tw = res["time"], np.abs(res["wheel_twist"])
     # the resonant twist response grows as the torsional damping falls
     assert tw[t > 0.9].max() > 5 * tw[(t > 0.1) & (t < 0.2)].max()
+
+
+def test_fmu_uses_its_embedded_model_file(tmp_path):
+    """A model file given to the build drives the FMU: wheel radius, disc mass; fmu-poles
+    compares against that model, not the default one."""
+    from wheelset_model import assemble
+    from wheelset_model.fmu_build import build_fmu
+    from wheelset_model.identification import compare_fmu_poles
+    from wheelset_model.modelfile import default_model, dump_model, load_model
+    from wheelset_model.poles import solve_poles
+    from wheelset_model.rail import OperatingPoint, rail_preset
+    from dataclasses import replace
+
+    m = default_model()
+    m = replace(m, discs=tuple(replace(d, wheel_radius=0.46, mass=420.0) for d in m.discs))
+    path = tmp_path / "axle.toml"
+    path.write_text(dump_model(m))
+    fmu_path = build_fmu(Path(__file__).resolve().parents[1] / "fmu_src" / "wheelset_rail.py",
+                         tmp_path / "out", model_file=path)
+    fmu = Fmu(fmu_path, tmp_path, preset="paper", s0=0.014)
+    direct = solve_poles(assemble(load_model(path)), rail_preset("paper"),
+                         OperatingPoint(0.014, V40))
+    assert fmu.get("max_pole_real")[0] == pytest.approx(direct.max_real, rel=1e-6)
+    fmu.close()
+    c = compare_fmu_poles(fmu_path, {"s0": 0.009, "v": V40, "preset": "paper"})
+    assert c.max_relative_error < 1e-6

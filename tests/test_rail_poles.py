@@ -60,8 +60,14 @@ def test_table2_paper_preset(paper_poles, s0):
     for p, (kind, re, im) in zip(ours, paper):
         assert p.kind == kind
         assert p.imag_hz == pytest.approx(im, rel=1e-2)
-        assert abs(p.real_hz - re) < 0.5
-    assert res.poles[0].kind == "rigid" and abs(res.poles[0].real_hz) < 1e-6  # row 1
+        assert abs(p.real_hz - re) < 0.5  # the tolerance
+        assert abs(p.real_hz - re) < 0.1  # what we achieve (≤ 0.07 Hz)
+    # the paper's central claim: the torsion mode itself turns unstable
+    tors = [p for p in res.poles if p.kind == "torsion"][0]
+    assert (tors.real_hz > 0) == (s0 == 0.014)
+    # rows 1-8 in the paper's order: λ = 0, then by Im
+    assert res.poles[0].kind == "rigid" and abs(res.poles[0].real_hz) < 1e-6
+    assert [p.kind for p in res.poles[1:8]] == [k for k, *_ in paper]
     assert res.stable is (s0 == 0.009)
 
 
@@ -170,5 +176,11 @@ def test_cli_sweeps_write_files(tmp_path, capsys):
                  "--out", str(tmp_path), "--json"]) == 0
     cs = json.loads(capsys.readouterr().out)
     assert len(cs["critical_slip"]) == 3 and all(0 < s < 0.05 for s in cs["critical_slip"])
+    # the slip pole turns unstable first, at the adhesion peak
+    from wheelset_model.adhesion import peak_slip
+
+    for v, onset, crit in zip(cs["speeds_kmh"], cs["slip_pole_onset"], cs["critical_slip"]):
+        assert onset == pytest.approx(peak_slip(kmh_to_ms(v), rail_preset("paper").adhesion))
+        assert onset < crit
     assert main(["figure", "adhesion", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "fig3_fig4_adhesion.png").stat().st_size > 10_000

@@ -143,9 +143,12 @@ def cmd_critical_slip(args) -> int:
     if args.json:
         print(json.dumps({**curve.to_dict(), "csv": str(csv), "png": str(png)}, indent=2))
     else:
-        print(f"{'v [km/h]':>9}  s0_crit")
-        for v, s in zip(curve.speeds * 3.6, curve.slips):
-            print(f"{v:9.2f}  {'stable' if np.isnan(s) else f'{s:.6f}'}")
+        print(f"{'v [km/h]':>9}  {'slip-pole onset':>15}  {'torsion s0_crit':>15}")
+        for v, s, o in zip(curve.speeds * 3.6, curve.slips, curve.onset):
+            tors = "never (stable)" if np.isnan(s) else f"{s:.6f}"
+            print(f"{v:9.2f}  {o:15.6f}  {tors:>15}")
+        print("slip-pole onset: the adhesion peak, where the wheelset first turns unstable "
+              "(slip run-away); torsion s0_crit: where the torsion mode crosses Re = 0")
         print(f"csv: {csv}\npng: {png}")
     return 0
 

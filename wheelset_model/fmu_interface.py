@@ -66,7 +66,8 @@ _PAR = [
     Variable("alpha", "Real", "parameter", 0.4, "1", "kernel singularity parameter, 0 < alpha < 1"),
     Variable("beta", "Real", "parameter", 0.05, "1/s", "kernel damping parameter, > 0"),
     Variable("N0", "Real", "parameter", 1.0e5, "N", "static wheel load, >= 0"),
-    Variable("r", "Real", "parameter", 0.5, "m", "wheel rolling radius, > 0"),
+    Variable("r", "Real", "parameter", 0.0, "m",
+             "wheel rolling radius, >= 0; 0 takes the wheel radius of the embedded model file"),
     Variable("rho_ad", "Real", "parameter", 0.005, "1", "adhesion parameter of eq 20, > 0"),
     Variable("rayleigh_a", "Real", "parameter", 0.0, "1/s", "Rayleigh mass factor a, >= 0"),
     Variable("rayleigh_b", "Real", "parameter", 2.0e-4, "s", "Rayleigh stiffness factor b, >= 0"),
@@ -113,7 +114,7 @@ _RULES = {
     "alpha": (lambda x: 0 < x < 1, "0 < alpha < 1"),
     "beta": (lambda x: x > 0, "> 0 [1/s]"),
     "N0": (lambda x: x >= 0, ">= 0 [N]"),
-    "r": (lambda x: x > 0, "> 0 [m]"),
+    "r": (lambda x: x >= 0, ">= 0 [m] (0: the model file's wheel radius)"),
     "rho_ad": (lambda x: x > 0, "> 0"),
     "rayleigh_a": (lambda x: x >= 0, ">= 0 [1/s]"),
     "rayleigh_b": (lambda x: x >= 0, ">= 0 [s]"),
@@ -164,6 +165,14 @@ def _modulus_problem(A, values) -> str | None:
     return None
 
 
+def with_wheel_radius(model, r: float):
+    """``model`` with every disc's rolling radius set to ``r`` [m]; ``r = 0`` keeps the model
+    file's radii."""
+    if not r:
+        return model
+    return replace(model, discs=tuple(replace(d, wheel_radius=r) for d in model.discs))
+
+
 def build_simulation(values: dict, resources: str | None = None):
     """The :class:`~wheelset_model.fmu_runtime.CoSimulation` of the variable ``values``.
 
@@ -181,7 +190,7 @@ def build_simulation(values: dict, resources: str | None = None):
         raise WheelsetError(problems, "invalid FMU variables")
     path = Path(resources) / MODEL_RESOURCE if resources else None
     model = load_model(path if path is not None and path.exists() else None)
-    model = replace(model, discs=tuple(replace(d, wheel_radius=values["r"]) for d in model.discs))
+    model = with_wheel_radius(model, values["r"])
     params = rail_preset(values["preset"], normal_load=values["N0"], rho=values["rho_ad"],
                          rayleigh_a=values["rayleigh_a"], rayleigh_b=values["rayleigh_b"])
     with blas_threads(1):

@@ -253,19 +253,39 @@ class FmuPoleComparison:
         return "\n".join(lines)
 
 
-def direct_poles(start_values: dict, resources_model=None) -> np.ndarray:
-    """Direct eigen-solution of the full model (all DOFs) for FMU variable values [1/s]."""
-    from dataclasses import replace
+def fmu_model(fmu_path):
+    """The wheelset embedded in an FMU (``resources/model.toml``)."""
+    import tomllib
+    import zipfile
 
+    from .fmu_interface import MODEL_RESOURCE
+    from .modelfile import parse_model
+
+    with zipfile.ZipFile(fmu_path) as z:
+        try:
+            text = z.read(f"resources/{MODEL_RESOURCE}").decode("utf-8")
+        except KeyError:
+            raise WheelsetError([f"{fmu_path}: no resources/{MODEL_RESOURCE} (not a WheelsetRail "
+                                 "FMU)"], "fmu-poles") from None
+    return parse_model(tomllib.loads(text), f"{fmu_path}!resources/{MODEL_RESOURCE}")
+
+
+def direct_poles(start_values: dict, model=None) -> np.ndarray:
+    """Direct eigen-solution of the full model (all DOFs) for FMU variable values [1/s].
+
+    ``model`` is the wheelset (a :class:`~wheelset_model.parameters.Wheelset`, a model-file
+    path, or None for the default); use :func:`fmu_model` for the one inside an FMU.
+    """
     from .assembly import assemble
-    from .fmu_interface import defaults
+    from .fmu_interface import defaults, with_wheel_radius
     from .modelfile import load_model
+    from .parameters import Wheelset
     from .poles import solve_poles
     from .rail import OperatingPoint, rail_preset
 
     v = {**defaults(), **start_values}
-    model = load_model(resources_model)
-    model = replace(model, discs=tuple(replace(d, wheel_radius=v["r"]) for d in model.discs))
+    model = model if isinstance(model, Wheelset) else load_model(model)
+    model = with_wheel_radius(model, v["r"])
     params = rail_preset(v["preset"], normal_load=v["N0"], rho=v["rho_ad"],
                          rayleigh_a=v["rayleigh_a"], rayleigh_b=v["rayleigh_b"])
     if v["A"] != 0:
@@ -293,10 +313,13 @@ def compare_fmu_poles(fmu_path, start_values: dict, method: str = "linearise",
         Length of the impulse responses (ERA).
     noise : float
         Relative measurement noise for ERA.
+    model_file : path or Wheelset, optional
+        The wheelset of the direct solution; default: the one embedded in the FMU.
     """
     if method not in ("linearise", "era"):
         raise WheelsetError([f"method = {method!r}: must be 'era' or 'linearise'"], "fmu-poles")
-    direct = below_quarter_nyquist(direct_poles(start_values, model_file), dt)
+    model = fmu_model(fmu_path) if model_file is None else model_file
+    direct = below_quarter_nyquist(direct_poles(start_values, model), dt)
     direct = direct[np.abs(direct) > 1e-6]  # the free rotation λ = 0 has no relative error
     direct = direct[np.argsort(direct.imag + 1e-9 * np.abs(direct.real))]
     session = FmuSession(fmu_path, start_values, dt)
@@ -335,9 +358,11 @@ def fmu_critical_slip(fmu_path, speed: float, start_values: dict | None = None,
     vals = {**defaults(), **sv}
     law = rail_preset(vals["preset"], rho=vals["rho_ad"]).adhesion
 
+    model = fmu_model(fmu_path)
+
     def re(s):
         point = {**sv, "s0": s}
-        direct = direct_poles(point)
+        direct = direct_poles(point, model)
         osc = direct[(direct.imag > 2 * np.pi * 60) & (direct.imag < 2 * np.pi * 100)]
         session = FmuSession(fmu_path, point, dt)
         try:

@@ -51,9 +51,11 @@ def plot_stability_map(smap, path=None, critical=None):
 def plot_critical_slip(curve, path=None):
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.0, 4.0))
-    ax.plot(curve.speeds * 3.6, curve.slips, "o-")
-    ax.set(xlabel="speed v [km/h]", ylabel="critical slip s0_crit [-]",
-           title="Torsion mode: onset of instability")
+    ax.plot(curve.speeds * 3.6, curve.slips, "o-", label="torsion mode crosses Re λ = 0")
+    ax.plot(curve.speeds * 3.6, curve.onset, "s--", label="slip pole crosses 0 (adhesion peak)")
+    ax.set(xlabel="speed v [km/h]", ylabel="slip s0 [-]",
+           title="Onset of instability versus speed")
+    ax.legend(fontsize=8)
     ax.grid(True, alpha=0.3)
     return _finish(fig, path)
 

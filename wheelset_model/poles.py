@@ -81,12 +81,21 @@ class PoleResult:
     stable: bool
     eigenvalues: np.ndarray
 
+    @property
+    def real_poles(self) -> tuple[Pole, ...]:
+        """Real rigid-body poles other than λ = 0: the slip (run-away) pole of the free
+        rotation under adhesion, which the paper's table does not list."""
+        return tuple(p for p in self.poles if p.kind == "rigid" and p.imag_hz == 0
+                     and abs(p.value) >= ZERO_POLE)
+
     def to_dict(self, count: int | None = None) -> dict:
         ps = self.poles if count is None else self.poles[:count]
         return {"preset": self.preset, "s0": self.operating_point.slip,
                 "speed_kmh": self.operating_point.speed_kmh,
                 "speed_m_s": self.operating_point.speed,
-                "poles": [p.to_dict() for p in ps], "stable": bool(self.stable),
+                "poles": [p.to_dict() for p in ps],
+                "real_poles": [p.to_dict() for p in self.real_poles],
+                "stable": bool(self.stable),
                 "max_pole_real": float(self.max_real),
                 "max_pole_real_hz": float(self.max_real / TWO_PI)}
 
@@ -99,6 +108,8 @@ class PoleResult:
         for i, p in enumerate(self.poles[:count] if count else self.poles, 1):
             lines.append(f"{i:>3}  {p.real_hz:12.4f}  {p.imag_hz:12.4f}  {p.damping:8.4f}  "
                          f"{p.kind:<8} {p.plane}")
+        for p in self.real_poles:
+            lines.append(f"real pole (slip, free rotation under adhesion): {p.real_hz:+.4f} Hz")
         lines.append(f"stable: {self.stable}   (max Re λ = {self.max_real:.6g} 1/s)")
         return "\n".join(lines)
 
@@ -111,9 +122,10 @@ STABILITY_TOLERANCE = 1e-10
 
 
 def _pole_list(lam, vecs, M, K, n_dof):
-    """Classify the upper-half-plane poles and order them like the paper's Table 2:
-    rigid-body and oscillating poles (Im ≥ |Re|) by Im then |Re|; strongly damped
-    elastic poles (|Re| > Im, the paper lists none) after them by |λ|."""
+    """Classify the upper-half-plane poles and order them like the paper's Table 2: the free
+    rotation λ = 0 and the oscillating poles (Im ≥ |Re|) by Im then |Re| (the paper's rows);
+    then real rigid-body poles (the slip pole, not in the paper); then strongly damped
+    elastic poles (|Re| > Im, the paper lists none), by |λ|."""
     scale = max(np.abs(lam).max(), 1.0)
     keep = np.where(lam.imag >= -1e-9 * scale)[0]
     lam = lam[keep]
@@ -138,7 +150,12 @@ def _pole_list(lam, vecs, M, K, n_dof):
             damping = float(-np.sign(l.real)) if abs(l.real) > 1e-9 * scale else 0.0
             im_hz = 0.0
         strongly_damped = kind != "rigid" and (not oscillating or abs(l.real) > abs(l.imag))
-        keys.append((1, 0.0, abs(l)) if strongly_damped else (0, round(im_hz, 6), abs(l.real)))
+        if strongly_damped:
+            keys.append((2, 0.0, abs(l)))
+        elif kind == "rigid" and abs(l) >= ZERO_POLE:  # the slip pole: after the paper's rows
+            keys.append((1, 0.0, abs(l)))
+        else:
+            keys.append((0, round(im_hz, 6), abs(l.real)))
         poles.append(Pole(l.real / TWO_PI, im_hz, float(damping), kind, plane, q.reshape(-1, 6)))
     return [poles[i] for i in sorted(range(len(poles)), key=keys.__getitem__)]
 

@@ -163,10 +163,12 @@ def write_report(out: str | Path, model_file=None, quick: bool = False, quiet: b
     (out / "critical_slip.csv").write_text(crit.to_csv())
     pr.plot_stability_map(smap, out / "stability_map.png", crit)
     pr.plot_critical_slip(crit, out / "critical_slip.png")
-    rows = [[f"{vv * 3.6:.0f}", f"{s:.6f}"] for vv, s in zip(crit.speeds, crit.slips)]
+    rows = [[f"{vv * 3.6:.0f}", f"{o:.6f}", f"{s:.6f}"]
+            for vv, s, o in zip(crit.speeds, crit.slips, crit.onset)]
     md += ["## Stability map and critical slip (paper preset)", "",
            "![stability map](stability_map.png)", "",
-           _md_table(["v [km/h]", "critical slip of the torsion mode"], rows), "",
+           _md_table(["v [km/h]", "slip-pole onset (adhesion peak)",
+                      "critical slip of the torsion mode"], rows), "",
            "The whole falling branch of μ(s) is unstable through the slip pole; the torsion "
            "mode follows at the critical slip (white dashed line).", ""]
     step("Campbell diagram")

@@ -129,28 +129,38 @@ def critical_slip(reduced: ReducedRailModel, speed: float, s_max: float = 0.5) -
 
 @dataclass(frozen=True)
 class CriticalSlipCurve:
-    speeds: np.ndarray  # m/s
-    slips: np.ndarray  # NaN where stable on the whole falling branch
+    """Two thresholds per speed [m/s]: ``slips`` where the torsion mode crosses Re λ = 0 (NaN
+    where it stays stable on the whole falling branch) and ``onset`` where the slip pole of the
+    free rotation crosses zero — the adhesion peak dμ/ds = 0, where the wheelset first turns
+    unstable (slip run-away)."""
+
+    speeds: np.ndarray
+    slips: np.ndarray
+    onset: np.ndarray
 
     def to_csv(self) -> str:
-        return "speed_kmh,critical_slip\n" + "".join(
-            f"{v * KMH_PER_MS:.6g},{s:.12g}\n" for v, s in zip(self.speeds, self.slips))
+        return "speed_kmh,critical_slip_torsion,slip_pole_onset\n" + "".join(
+            f"{v * KMH_PER_MS:.6g},{s:.12g},{o:.12g}\n"
+            for v, s, o in zip(self.speeds, self.slips, self.onset))
 
     def to_dict(self) -> dict:
         return {"speeds_kmh": (self.speeds * KMH_PER_MS).tolist(),
-                "critical_slip": [None if np.isnan(s) else s for s in self.slips]}
+                "critical_slip": [None if np.isnan(s) else s for s in self.slips],
+                "slip_pole_onset": self.onset.tolist()}
 
 
 def critical_slip_curve(matrices, params, speeds, modes: int = 20, progress=None):
-    """:func:`critical_slip` for each speed [m/s]."""
+    """:func:`critical_slip` (torsion) and the slip-pole onset (adhesion peak) for each speed
+    [m/s]."""
     red = ReducedRailModel(matrices, params, modes)
-    out = []
+    out, onset = [], []
     for v in np.asarray(speeds, float):
         s = critical_slip(red, float(v))
         out.append(np.nan if s is None else s)
+        onset.append(peak_slip(float(v), params.adhesion))
         if progress:
             progress(1)
-    return CriticalSlipCurve(np.asarray(speeds, float), np.array(out))
+    return CriticalSlipCurve(np.asarray(speeds, float), np.array(out), np.array(onset))
 
 
 def mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:
