@@ -50,7 +50,7 @@ from scipy.optimize import linear_sum_assignment
 
 from .assembly import SystemMatrices
 from .errors import WheelsetError
-from .rail import OperatingPoint, RailParameters, contact_terms, creep_for
+from .rail import OperatingPoint, RailParameters, contact_constants, contact_terms
 from .statespace import AffineModel, contact_dofs, first_order, ritz_basis
 from .viscoelastic import Kernel, ViscoelasticMaterial
 from .viscoelastic_modes import Freezing
@@ -153,7 +153,7 @@ class LinearWheelsetModel:
         self.modes = modes
         self.basis = Phi = ritz_basis(matrices, modes, wheel_dofs=contact_dofs(params))
         self.reduced = AffineModel.from_matrices(matrices, params.longitudinal).project(Phi)
-        self.creep = creep_for(matrices, params) if params.lateral else None
+        self.constants = contact_constants(matrices, params)
         mesh = matrices.mesh
         n = matrices.n_dof
         self.m = m = Phi.shape[1]
@@ -225,7 +225,7 @@ class LinearWheelsetModel:
         if problems:
             raise WheelsetError(problems, "invalid operating point")
         e = self.modulus_factor(A_visc)
-        terms = contact_terms(self.matrices, self.params, op, self.creep)
+        terms = contact_terms(self.matrices, self.params, op, self.constants)
         red = self.reduced
         M, B, K = red.system(terms, self.params, e.real if A_visc else 1.0,
                              e.real if A_visc else 1.0)

@@ -184,7 +184,7 @@ class NonlinearWheelsetModel:
         lin = self.linear
         om = lin.at(s0, v, A_visc)  # validates
         op = OperatingPoint(s0, v)
-        terms = contact_terms(lin.matrices, lin.params, op, lin.creep)
+        terms = contact_terms(lin.matrices, lin.params, op, lin.constants)
         M, _, _ = lin.reduced.system(terms, lin.params)
         m = lin.m
         Fc = -self._creep.T  # (m, 2)
@@ -206,7 +206,7 @@ class NonlinearWheelsetModel:
     def structure(self, s0: float, v: float):
         """Reduced (M, B0, K) of the elastic structure without the b11 term (for checks)."""
         lin = self.linear
-        terms = contact_terms(lin.matrices, lin.params, OperatingPoint(s0, v), lin.creep)
+        terms = contact_terms(lin.matrices, lin.params, OperatingPoint(s0, v), lin.constants)
         return lin.reduced.system(replace(terms, b11=0.0), lin.params)
 
     def axle_torque(self, x: np.ndarray) -> np.ndarray:

@@ -10,7 +10,7 @@ import scipy.linalg as sla
 
 from .assembly import SystemMatrices
 from .modal import RIGID_TOLERANCE_HZ, classify, energy_fractions, separate_planes
-from .rail import OperatingPoint, RailParameters, contact_terms, creep_for
+from .rail import OperatingPoint, RailParameters, contact_constants, contact_terms
 from .statespace import AffineModel, first_order
 
 TWO_PI = 2.0 * np.pi
@@ -216,12 +216,12 @@ class ReducedRailModel:
         full = AffineModel.from_matrices(matrices, params.longitudinal)
         self.basis = ritz_basis(matrices, modes, wheel_dofs=contact_dofs(params))
         self.reduced = full.project(self.basis)
-        self.creep = creep_for(matrices, params) if params.lateral else None
+        self.constants = contact_constants(matrices, params)
         self._M_full = matrices.M
 
     def eigenvalues(self, op: OperatingPoint, e_factor=1.0, g_factor=1.0) -> np.ndarray:
         """All eigenvalues λ [1/s] of the reduced model at ``op``."""
-        terms = contact_terms(self.matrices, self.params, op, self.creep)
+        terms = contact_terms(self.matrices, self.params, op, self.constants)
         M, B, K = self.reduced.system(terms, self.params, e_factor, g_factor)
         return sla.eigvals(first_order(M, B, K))
 
@@ -233,7 +233,7 @@ class ReducedRailModel:
 
     def solve(self, op: OperatingPoint, e_factor=1.0, g_factor=1.0) -> PoleResult:
         """Poles at ``op`` with shapes mapped back to the full DOFs."""
-        terms = contact_terms(self.matrices, self.params, op, self.creep)
+        terms = contact_terms(self.matrices, self.params, op, self.constants)
         M, B, K = self.reduced.system(terms, self.params, e_factor, g_factor)
         lam, vecs = sla.eig(first_order(M, B, K))
         m = M.shape[0]

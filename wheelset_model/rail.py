@@ -223,37 +223,53 @@ class ContactTerms:
     omega0: float
 
 
-def creep_for(matrices: SystemMatrices, params: RailParameters) -> CreepCoefficients:
-    """Kalker f_ij of ``params`` (given, or from the Hertz ellipse of the first wheel)."""
-    if params.creep is not None:
-        return params.creep
+@dataclass(frozen=True)
+class ContactConstants:
+    """The operating-point independent contact quantities, from one Hertz ellipse:
+    Kalker's f_ij (``None`` when the lateral terms are off) and the vertical rail stiffness
+    k_R [N/m] (0 when the vertical terms are off)."""
+
+    creep: CreepCoefficients | None
+    rail_stiffness: float
+
+
+def contact_constants(matrices: SystemMatrices, params: RailParameters) -> ContactConstants:
+    """Kalker f_ij (given, or from the Hertz ellipse of the first wheel) and k_R (given, or
+    the linearised Hertz stiffness 1.5·N0/δ); sweeps compute them once."""
+    need_creep = params.lateral and params.creep is None
+    need_kR = params.vertical and params.rail_stiffness is None
+    hertz = None
     mat = matrices.model.material
-    r = matrices.model.discs[0].wheel_radius
-    h = hertz_contact(max(params.normal_load, 1e-9), r, params.rail_crown_radius, mat.E, mat.poisson)
-    return creep_coefficients(h, mat.G, mat.poisson)
+    if need_creep or need_kR:
+        r = matrices.model.discs[0].wheel_radius
+        hertz = hertz_contact(max(params.normal_load, 1e-9), r, params.rail_crown_radius,
+                              mat.E, mat.poisson)
+    creep = None
+    if params.lateral:
+        creep = creep_coefficients(hertz, mat.G, mat.poisson) if need_creep else params.creep
+    kR = 0.0
+    if params.vertical:
+        kR = hertz.stiffness if need_kR else params.rail_stiffness
+    return ContactConstants(creep, float(kR))
 
 
 def contact_terms(matrices: SystemMatrices, params: RailParameters, op: OperatingPoint,
-                  creep: CreepCoefficients | None = None) -> ContactTerms:
-    """Evaluate the contact coefficients of eqs 24–28 at ``op``."""
+                  constants: ContactConstants | None = None) -> ContactTerms:
+    """Evaluate the contact coefficients of eqs 24–28 at ``op``; ``constants`` from
+    :func:`contact_constants` (computed here when omitted)."""
     op.check()
+    c = contact_constants(matrices, params) if constants is None else constants
     v = op.speed
     r = matrices.model.discs[0].wheel_radius
     law = params.adhesion
     slope = float(adhesion_slope(op.slip, v, law))
     b11 = params.normal_load * slope / v if params.longitudinal != "off" else 0.0
     if params.lateral:
-        c = creep if creep is not None else creep_for(matrices, params)
-        b22, b23, b33 = c.f22 / v, c.f23 / v, c.f33 / v
+        b22, b23, b33 = c.creep.f22 / v, c.creep.f23 / v, c.creep.f33 / v
     else:
         b22 = b23 = b33 = 0.0
     if params.vertical:
-        mat = matrices.model.material
-        kR = params.rail_stiffness
-        if kR is None:
-            kR = hertz_contact(max(params.normal_load, 1e-9), r, params.rail_crown_radius,
-                               mat.E, mat.poisson).stiffness
-        bR, mR = params.rail_damping, params.rail_mass
+        kR, bR, mR = c.rail_stiffness, params.rail_damping, params.rail_mass
     else:
         bR = kR = mR = 0.0
     return ContactTerms(float(adhesion_coefficient(op.slip, v, law)), slope, b11, b22, b23, b33,
@@ -261,8 +277,7 @@ def contact_terms(matrices: SystemMatrices, params: RailParameters, op: Operatin
 
 
 def second_order_system(matrices: SystemMatrices, params: RailParameters, op: OperatingPoint,
-                        e_factor: complex = 1.0, g_factor: complex = 1.0,
-                        creep: CreepCoefficients | None = None):
+                        e_factor: complex = 1.0, g_factor: complex = 1.0):
     """Matrices ``(M̄, B, K, terms)`` of eq 31 at ``op`` (full size).
 
     ``B = B_ad + B_s (+ ω0 G)``, ``K = K_s + K_B (+ k_R) (− ω0² Kd)``; ``e_factor``,
@@ -272,7 +287,7 @@ def second_order_system(matrices: SystemMatrices, params: RailParameters, op: Op
     from .statespace import AffineModel
 
     params.check()
-    terms = contact_terms(matrices, params, op, creep)
+    terms = contact_terms(matrices, params, op)
     M, B, K = AffineModel.from_matrices(matrices, params.longitudinal).system(
         terms, params, e_factor, g_factor)
     return M, B, K, terms
