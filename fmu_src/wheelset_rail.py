@@ -7,7 +7,6 @@ in ``exit_initialization_mode`` and turns library errors into fmi2Error with a l
 message naming the variable, its value and the allowed range.
 """
 
-import math
 import os
 import sys
 
@@ -16,7 +15,7 @@ if _HERE not in sys.path:  # the bundled wheelset_model comes first
     sys.path.insert(0, _HERE)
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String  # noqa: E402
-from pythonfmu.enums import Fmi2Initial, Fmi2Status  # noqa: E402
+from pythonfmu.enums import Fmi2Status  # noqa: E402
 
 from wheelset_model import fmu_interface as spec  # noqa: E402
 

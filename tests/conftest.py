@@ -1,4 +1,3 @@
-import numpy as np
 import pytest
 
 from wheelset_model._threads import blas_threads
@@ -9,7 +8,7 @@ def _single_threaded_blas():
     with blas_threads(1):
         yield
 
-from wheelset_model import Bearing, Disc, Material, Segment, Wheelset
+from wheelset_model import Material, Segment, Wheelset
 
 
 def uniform_beam(length=10.0, D=0.05, d=0.0, n=20, bearings=(), discs=(), material=None):

@@ -13,7 +13,6 @@ from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.fmi2 import FMU2Slave  # noqa: E402
 
 from wheelset_model import fmu_interface as spec  # noqa: E402
-from wheelset_model.fmu_runtime import CoSimulation  # noqa: E402
 
 V40 = 40 / 3.6
 

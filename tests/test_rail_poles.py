@@ -79,8 +79,8 @@ def test_slip_runaway_pole(paper_poles):
     assert -30 < r9[0].real_hz < -20 and 5 < r14[0].real_hz < 12
 
 
-def test_full_model_differs_as_documented(full_poles, paper_poles):
-    f9, p9 = full_poles[0.009], paper_poles[0.009]
+def test_full_model_differs_as_documented(full_poles):
+    f9 = full_poles[0.009]
     bend = [p for p in f9.poles if p.kind == "bending"]
     # the lateral creep couples the planes: the first pair is split (one member overdamped)
     first = [p for p in bend if 50 < p.imag_hz < 65]

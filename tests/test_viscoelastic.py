@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from wheelset_model import solve_modes
 from wheelset_model.errors import InadmissibleMaterialWarning, WheelsetError
 from wheelset_model.viscoelastic import (Kernel, ViscoelasticMaterial, require_admissible,
                                          transforms_by_quadrature)

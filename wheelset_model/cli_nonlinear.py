@@ -4,7 +4,6 @@ sweep (CSV + PNG).  Registered by :mod:`wheelset_model.cli` through :func:`regis
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 

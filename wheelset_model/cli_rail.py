@@ -4,7 +4,6 @@ campbell, figure adhesion.  Registered by :mod:`wheelset_model.cli`."""
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -45,7 +44,7 @@ def _speed(kmh: float, name="--speed-kmh") -> float:
     return kmh_to_ms(kmh)
 
 
-def _range(vals, name, lo=None, hi=None):
+def _range(vals, name):
     a, b, n = vals
     n = int(n)
     if not (np.isfinite(a) and np.isfinite(b) and a < b and n >= 2):
@@ -60,11 +59,6 @@ def _out(args) -> Path:
         raise WheelsetError([f"--out = {args.out!r}: exists and is not a directory"], "output")
     out.mkdir(parents=True, exist_ok=True)
     return out
-
-
-def _note(args, msg):
-    if not (args.json or getattr(args, "quiet", False)):
-        print(msg, file=sys.stderr)
 
 
 def cmd_poles(args) -> int:

@@ -101,7 +101,6 @@ from __future__ import annotations
 
 import importlib.util
 import inspect
-import io
 import math
 import shutil
 import struct

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import WheelsetError
-from .linear_model import DEFAULT_TORQUE_POSITION, INPUTS, OUTPUTS, OUTPUT_UNITS
+from .linear_model import DEFAULT_TORQUE_POSITION, INPUT_UNITS, INPUTS, OUTPUT_UNITS, OUTPUTS
 from .rail import MIN_SPEED
 from .units import KMH_PER_MS
 
@@ -38,11 +38,11 @@ _IN = [
              f"vehicle speed, >= {MIN_SPEED:.6g} m/s (1 km/h)", "km/h"),
     Variable("A", "Real", "input", 0.0, "1",
              "viscosity parameter of the Koltunov-Rzhanitsyn kernel (eq 16); 0: elastic shaft"),
-    Variable("torque_excitation", "Real", "input", 0.0, "N.m",
+    Variable("torque_excitation", "Real", "input", 0.0, INPUT_UNITS["torque_excitation"],
              "drive-torque perturbation on the axle at torque_position"),
-    Variable("vertical_force_left", "Real", "input", 0.0, "N",
+    Variable("vertical_force_left", "Real", "input", 0.0, INPUT_UNITS["vertical_force_left"],
              "vertical rail/wheel force perturbation at the left wheel centre"),
-    Variable("vertical_force_right", "Real", "input", 0.0, "N",
+    Variable("vertical_force_right", "Real", "input", 0.0, INPUT_UNITS["vertical_force_right"],
              "vertical rail/wheel force perturbation at the right wheel centre"),
 ]
 _OUT_DESC = {

@@ -40,7 +40,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.linalg as sla
 
-from .adhesion import adhesion_coefficient, adhesion_slope
+from .adhesion import adhesion_slope
 from .elements.shaft import hollow_section
 from .errors import WheelsetError
 from .linear_model import LinearWheelsetModel

@@ -15,7 +15,7 @@ from scipy.optimize import brentq, linear_sum_assignment, minimize_scalar
 from .adhesion import adhesion_slope, peak_slip
 from .assembly import SystemMatrices
 from .errors import WheelsetError
-from .poles import TWO_PI, PoleResult, ReducedRailModel
+from .poles import PoleResult, ReducedRailModel
 from .rail import OperatingPoint, RailParameters
 from .units import KMH_PER_MS
 
