@@ -22,12 +22,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from .errors import WheelsetError
+from .errors import Checked, WheelsetError
 from .units import KMH_PER_MS
 
 
 @dataclass(frozen=True)
-class AdhesionLaw:
+class AdhesionLaw(Checked):
     """Parameters of eqs 20–21.
 
     Attributes
@@ -42,6 +42,8 @@ class AdhesionLaw:
     name : str
         Label of the parameter set.
     """
+
+    _check_context = "adhesion law"
 
     a: float = 0.395
     b: float = 0.2083
@@ -62,11 +64,6 @@ class AdhesionLaw:
                 p.append(f"adhesion a, b, c = {self.a}, {self.b}, {self.c}: must be >= 0")
         return p
 
-    def check(self) -> "AdhesionLaw":
-        p = self.validate()
-        if p:
-            raise WheelsetError(p, "adhesion law")
-        return self
 
     def with_rho(self, rho: float) -> "AdhesionLaw":
         from dataclasses import replace

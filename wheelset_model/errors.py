@@ -19,5 +19,21 @@ class WheelsetError(ValueError):
         super().__init__(f"{context}:\n  - " + "\n  - ".join(self.problems))
 
 
+class Checked:
+    """Mixin for parameter dataclasses: :meth:`check` raises :class:`WheelsetError` with every
+    problem :meth:`validate` lists, under the class's ``_check_context``; returns ``self``."""
+
+    _check_context = "invalid input"
+
+    def validate(self) -> list[str]:  # pragma: no cover - every user defines it
+        raise NotImplementedError
+
+    def check(self):
+        problems = self.validate()
+        if problems:
+            raise WheelsetError(problems, self._check_context)
+        return self
+
+
 class InadmissibleMaterialWarning(UserWarning):
     """The viscoelastic kernel gives a non-positive long-term modulus (Γ* ≥ 1)."""

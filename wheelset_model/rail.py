@@ -24,7 +24,7 @@ import numpy as np
 from .adhesion import AdhesionLaw, adhesion_coefficient, adhesion_slope
 from .assembly import SystemMatrices
 from .contact import CreepCoefficients, creep_coefficients, hertz_contact
-from .errors import WheelsetError
+from .errors import Checked, WheelsetError
 from .units import KMH_PER_MS
 
 #: Lowest vehicle speed accepted [m/s] (1 km/h).  The creep damping b_ij = f_ij/v
@@ -35,7 +35,7 @@ LONGITUDINAL_MODES = ("torsion", "eq28", "off")
 
 
 @dataclass(frozen=True)
-class OperatingPoint:
+class OperatingPoint(Checked):
     """Steady running state.
 
     Attributes
@@ -45,6 +45,8 @@ class OperatingPoint:
     speed : float
         Vehicle speed v [m/s], >= :data:`MIN_SPEED`.
     """
+
+    _check_context = "operating point"
 
     slip: float
     speed: float
@@ -59,11 +61,6 @@ class OperatingPoint:
                      "b_ij = f_ij/v is unbounded at standstill")
         return p
 
-    def check(self) -> "OperatingPoint":
-        p = self.validate()
-        if p:
-            raise WheelsetError(p, "operating point")
-        return self
 
     @property
     def speed_kmh(self) -> float:
@@ -71,7 +68,7 @@ class OperatingPoint:
 
 
 @dataclass(frozen=True)
-class RailParameters:
+class RailParameters(Checked):
     """Contact, damping and model switches of the wheelset–rail model (eqs 20–31).
 
     Attributes
@@ -105,6 +102,8 @@ class RailParameters:
     name : str
         Preset label.
     """
+
+    _check_context = "rail parameters"
 
     normal_load: float = 1.0e5
     adhesion: AdhesionLaw = field(default_factory=lambda: AdhesionLaw(rho=0.005))
@@ -142,11 +141,6 @@ class RailParameters:
             p += self.creep.validate()
         return p
 
-    def check(self) -> "RailParameters":
-        p = self.validate()
-        if p:
-            raise WheelsetError(p, "rail parameters")
-        return self
 
     def replace(self, **changes) -> "RailParameters":
         """Copy with some fields changed (``rho`` changes the adhesion law's ρ_ad)."""

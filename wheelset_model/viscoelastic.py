@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import integrate, optimize, special
 
-from .errors import InadmissibleMaterialWarning, WheelsetError
+from .errors import Checked, InadmissibleMaterialWarning, WheelsetError
 
 
 def _finite_number(value) -> bool:
@@ -163,7 +163,7 @@ def transforms_by_quadrature(kernel: Kernel, omega: float,
 
 
 @dataclass(frozen=True)
-class ViscoelasticMaterial:
+class ViscoelasticMaterial(Checked):
     """Relaxation kernels of the shaft material: Γ_E for E (bending, axial) and Γ_G for G
     (torsion) (eq 3).
 
@@ -175,6 +175,8 @@ class ViscoelasticMaterial:
         Kernel of the shear modulus; ``None`` means the same as ``kernel_E`` (the paper's
         assumption, which gives no separate values).
     """
+
+    _check_context = "invalid viscoelastic material"
 
     kernel_E: Kernel = field(default_factory=Kernel)
     kernel_G: Kernel | None = None
@@ -196,11 +198,6 @@ class ViscoelasticMaterial:
                 f"kernel_G = {self.kernel_G!r}: must be a Kernel or None"]
         return p
 
-    def check(self) -> "ViscoelasticMaterial":
-        problems = self.validate()
-        if problems:
-            raise WheelsetError(problems, "invalid viscoelastic material")
-        return self
 
     @property
     def gamma_star_E(self) -> float:

@@ -32,7 +32,7 @@ import scipy.linalg as sla
 from scipy.sparse.csgraph import connected_components
 
 from .assembly import SystemMatrices
-from .errors import WheelsetError
+from .errors import Checked, WheelsetError
 from .modal import RIGID_TOLERANCE_HZ, ModalResult, Mode, classify, energy_fractions, mode_shape
 from .viscoelastic import Kernel, ViscoelasticMaterial
 
@@ -48,7 +48,7 @@ STRATEGIES = ("paper", "fixed", "per-mode")
 
 
 @dataclass(frozen=True)
-class Freezing:
+class Freezing(Checked):
     """How the kernel transforms are frozen (eq 6).
 
     Attributes
@@ -63,6 +63,8 @@ class Freezing:
     max_iterations : int
         Iteration limit of ``per-mode``.
     """
+
+    _check_context = "invalid freezing strategy"
 
     strategy: str = "paper"
     frequency: float | None = None
@@ -105,11 +107,6 @@ class Freezing:
             p.append(f"freezing.max_iterations = {self.max_iterations!r}: must be an integer >= 1")
         return p
 
-    def check(self) -> "Freezing":
-        problems = self.validate()
-        if problems:
-            raise WheelsetError(problems, "invalid freezing strategy")
-        return self
 
     def to_dict(self) -> dict:
         d = {"strategy": self.strategy}
