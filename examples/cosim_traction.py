@@ -54,41 +54,6 @@ def build_fmus(out_dir) -> tuple[Path, Path]:
     return wheelset, drive
 
 
-class Slave:
-    """An FMU2Slave with variables by name."""
-
-    def __init__(self, path, unzip_dir, name, start: dict):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
-
-        d = extract(str(path), str(unzip_dir))
-        md = read_model_description(d)
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.types = {v.name: v.type for v in md.modelVariables}
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=d,
-                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-        self.fmu.instantiate()
-        self.fmu.setupExperiment(startTime=0.0)
-        self.fmu.enterInitializationMode()
-        for k, v in start.items():
-            self.set(k, v)
-        self.fmu.exitInitializationMode()
-
-    def set(self, name, value):
-        vr = [self.vr[name]]
-        if self.types[name] == "String":
-            self.fmu.setString(vr, [value])
-        else:
-            self.fmu.setReal(vr, [float(value)])
-
-    def get(self, name) -> float:
-        return self.fmu.getReal([self.vr[name]])[0]
-
-    def close(self):
-        self.fmu.terminate()
-        self.fmu.freeInstance()
-
-
 def run(wheelset_fmu, drive_fmu, stop_time=0.4, step=1e-4, controller=True,
         contact_model="nonlinear", pulse=200.0, pulse_time=1e-3, work_dir=None) -> dict:
     """Fixed-step co-simulation; a motor-torque pulse of ``pulse`` N·m over ``pulse_time``
@@ -99,9 +64,12 @@ def run(wheelset_fmu, drive_fmu, stop_time=0.4, step=1e-4, controller=True,
 
     work = Path(work_dir or tempfile.mkdtemp(prefix="cosim_"))
     log = []
-    ws = Slave(wheelset_fmu, work / "ws", "wheelset", {**WHEELSET, "contact_model": contact_model})
-    dr = Slave(drive_fmu, work / "dr", "drive", {**DRIVE, "K_slip": DRIVE["K_slip"] if controller
-                                                 else 0.0})
+    from wheelset_model.identification import FmuSession
+
+    ws = FmuSession(wheelset_fmu, {**WHEELSET, "contact_model": contact_model}, step,
+                    work / "ws", "wheelset")
+    dr = FmuSession(drive_fmu, {**DRIVE, "K_slip": DRIVE["K_slip"] if controller else 0.0},
+                    step, work / "dr", "drive")
     names = ("slip_left", "slip_right", "wheel_twist")
     rec = {k: [] for k in ("time",) + names + ("torque", "motor_torque")}
     n = int(round(stop_time / step))

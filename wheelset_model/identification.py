@@ -30,24 +30,40 @@ from .linear_model import INPUTS, OUTPUTS
 
 
 class FmuSession:
-    """An instantiated and initialised FMU (fmpy ``FMU2Slave``) at one operating point."""
+    """An instantiated and initialised FMU (fmpy ``FMU2Slave``) with variables by name.
 
-    def __init__(self, fmu_path, start_values: dict, step: float):
+    Parameters
+    ----------
+    fmu_path : path
+        The FMU.
+    start_values : dict
+        Variable values set during initialisation.
+    step : float
+        Communication step of :meth:`do_step` [s].
+    unzip_dir : path, optional
+        Where to extract the FMU (kept); default a temporary folder removed by :meth:`close`.
+    name : str
+        Instance name.
+    """
+
+    def __init__(self, fmu_path, start_values: dict, step: float, unzip_dir=None,
+                 name: str = "identification"):
         from fmpy import extract, read_model_description
         from fmpy.fmi2 import FMU2Slave
 
-        self.dir = extract(str(fmu_path))
+        self._own_dir = unzip_dir is None
+        self.dir = extract(str(fmu_path), None if unzip_dir is None else str(unzip_dir))
         md = read_model_description(self.dir)
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
         self.types = {v.name: v.type for v in md.modelVariables}
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.dir,
                              modelIdentifier=md.coSimulation.modelIdentifier,
-                             instanceName="identification")
+                             instanceName=name)
         self.fmu.instantiate()
         self.fmu.setupExperiment(startTime=0.0)
         self.fmu.enterInitializationMode()
-        for name, value in start_values.items():
-            self.set(name, value)
+        for name_, value in start_values.items():
+            self.set(name_, value)
         self.fmu.exitInitializationMode()
         self.step, self.time = step, 0.0
         self.start = self.fmu.getFMUstate()
@@ -63,6 +79,10 @@ class FmuSession:
             self.fmu.setBoolean(vr, [bool(value)])
         else:
             self.fmu.setString(vr, [str(value)])
+
+    def get(self, name) -> float:
+        """A Real variable's value."""
+        return self.fmu.getReal([self.vr[name]])[0]
 
     def outputs(self) -> np.ndarray:
         return np.array(self.fmu.getReal([self.vr[n] for n in OUTPUTS]))
@@ -90,9 +110,10 @@ class FmuSession:
         self.fmu.freeFMUstate(self.start)
         self.fmu.terminate()
         self.fmu.freeInstance()
-        import shutil
+        if self._own_dir:
+            import shutil
 
-        shutil.rmtree(self.dir, ignore_errors=True)
+            shutil.rmtree(self.dir, ignore_errors=True)
 
 
 def markov_parameters(session: FmuSession, n_steps: int, noise: float = 0.0, seed: int = 0,
