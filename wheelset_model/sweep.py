@@ -20,13 +20,20 @@ from .rail import OperatingPoint, RailParameters
 from .units import KMH_PER_MS
 
 
+#: Speeds per sweep task: one reduced model is built per task, and the model matrices are
+#: sent to a worker once per task rather than once per speed.
+MAP_CHUNK = 8
+
+
 def _map_rows(args):
+    """Rows of the stability map for a block of speeds (one reduced model per block)."""
     from ._threads import blas_threads
 
-    matrices, params, modes, slips, speed = args
+    matrices, params, modes, slips, speeds = args
     with blas_threads(1):
         red = ReducedRailModel(matrices, params, modes)
-        return [red.max_real(OperatingPoint(float(s), float(speed))) for s in slips]
+        return [[red.max_real(OperatingPoint(float(s), float(v))) for s in slips]
+                for v in speeds]
 
 
 @dataclass(frozen=True)
@@ -67,7 +74,8 @@ def stability_map(matrices: SystemMatrices, params: RailParameters, slips, speed
     modes : int
         Undamped modes of the reduction basis.
     executor : concurrent.futures.Executor-like, optional
-        Anything with ``map(fn, iterable)``; one task per speed.  ``None`` runs serially.
+        Anything with ``map(fn, iterable)``; one task per :data:`MAP_CHUNK` speeds.  ``None``
+        runs serially.
         Results are identical whichever executor runs them.
     progress : callable, optional
         Called with the number of finished rows.
@@ -76,20 +84,13 @@ def stability_map(matrices: SystemMatrices, params: RailParameters, slips, speed
     speeds = np.asarray(speeds, float)
     for v in speeds:
         OperatingPoint(float(slips[0]), float(v)).check()
-    tasks = [(matrices, params, modes, slips, v) for v in speeds]
-    if executor is None:
-        red = ReducedRailModel(matrices, params, modes)
-        rows = []
-        for v in speeds:
-            rows.append([red.max_real(OperatingPoint(float(s), float(v))) for s in slips])
-            if progress:
-                progress(1)
-    else:
-        rows = []
-        for r in executor.map(_map_rows, tasks):
-            rows.append(r)
-            if progress:
-                progress(1)
+    tasks = [(matrices, params, modes, slips, speeds[i:i + MAP_CHUNK])
+             for i in range(0, len(speeds), MAP_CHUNK)]
+    rows = []
+    for block in (map if executor is None else executor.map)(_map_rows, tasks):
+        rows += block
+        if progress:
+            progress(len(block))
     return StabilityMap(slips, speeds, np.array(rows))
 
 
