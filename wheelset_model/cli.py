@@ -129,18 +129,6 @@ def cmd_figure(args) -> int:
     return 0
 
 
-def slave_source():
-    """Path of the FMU slave source (``fmu_src/wheelset_rail.py``, installed as
-    ``wheelset_model.fmu_slave``)."""
-    from importlib import resources
-    from pathlib import Path
-
-    try:
-        return Path(str(resources.files("wheelset_model.fmu_slave").joinpath("wheelset_rail.py")))
-    except ModuleNotFoundError:  # running from a source tree without installing
-        return Path(__file__).resolve().parents[1] / "fmu_src" / "wheelset_rail.py"
-
-
 def cmd_report(args) -> int:
     from .report import write_report
 
@@ -151,7 +139,7 @@ def cmd_report(args) -> int:
 
 
 def cmd_build_fmu(args) -> int:
-    from .fmu_build import build_fmu, validate
+    from .fmu_build import build_fmu, slave_source, validate
 
     fmu = build_fmu(slave_source(), args.out, model_file=args.model)
     problems = validate(fmu)

@@ -166,24 +166,10 @@ def cmd_campbell(args) -> int:
 
 
 def figure_adhesion(args, out) -> dict:
-    """Figs 3–4: μ(s) and dμ/ds for v = 40 … 200 km/h at ρ_ad = 0.01 (paper)."""
-    from .adhesion import adhesion_coefficient, adhesion_law, adhesion_slope
-    from .plotting_rail import plot_adhesion
-    from .units import kmh_to_ms
+    """Figs 3–4 (``wheelset figure adhesion``)."""
+    from .report import write_adhesion_figure
 
-    law = adhesion_law("paper", rho=0.01)
-    slips = np.linspace(0.0, 0.2, 801)
-    speeds = np.array([40.0, 80.0, 120.0, 160.0, 200.0])
-    mu = np.array([adhesion_coefficient(slips, kmh_to_ms(v), law) for v in speeds])
-    d = np.array([adhesion_slope(slips, kmh_to_ms(v), law) for v in speeds])
-    csv = out / "fig3_fig4_adhesion.csv"
-    head = "slip," + ",".join(f"mu_{v:g}kmh" for v in speeds) + "," + ",".join(
-        f"dmu_ds_{v:g}kmh" for v in speeds)
-    rows = np.column_stack([slips, mu.T, d.T])
-    csv.write_text(head + "\n" + "\n".join(",".join(f"{x:.9g}" for x in r) for r in rows) + "\n")
-    png = out / "fig3_fig4_adhesion.png"
-    plot_adhesion(slips, speeds, mu, d, png, rho=law.rho)
-    return {"csv": str(csv), "png": str(png)}
+    return write_adhesion_figure(out)
 
 
 def register(sub, common) -> dict:

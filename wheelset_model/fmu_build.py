@@ -722,6 +722,15 @@ def _rewrite_zip(src: Path, dst: Path, xml: str, patch: bool) -> None:
             zout.writestr(item.filename, data, compress_type=zipfile.ZIP_DEFLATED)
 
 
+def slave_source():
+    """Path of the FMU slave source (``fmu_src/wheelset_rail.py``, installed as
+    ``wheelset_model.fmu_slave``)."""
+    try:
+        return Path(str(_resources.files("wheelset_model.fmu_slave").joinpath("wheelset_rail.py")))
+    except ModuleNotFoundError:  # running from a source tree without installing
+        return Path(__file__).resolve().parents[1] / "fmu_src" / "wheelset_rail.py"
+
+
 def build_fmu(slave_file: str | Path, out_dir: str | Path = ".",
               project_files: Iterable[str | Path] | None = None,
               model_file: str | Path | None = None, *, patch: bool = True,

@@ -36,6 +36,28 @@ class _Steps:
             print(f"[{time.perf_counter() - self.t0:6.1f} s] {what}", file=sys.stderr, flush=True)
 
 
+def write_adhesion_figure(out: Path) -> dict:
+    """Figs 3–4: μ(s) and dμ/ds for v = 40 … 200 km/h at ρ_ad = 0.01 (paper), CSV and PNG
+    in ``out``; returns the paths written."""
+    from .adhesion import adhesion_coefficient, adhesion_law, adhesion_slope
+    from .plotting_rail import plot_adhesion
+    from .units import kmh_to_ms
+
+    law = adhesion_law("paper", rho=0.01)
+    slips = np.linspace(0.0, 0.2, 801)
+    speeds = np.array([40.0, 80.0, 120.0, 160.0, 200.0])
+    mu = np.array([adhesion_coefficient(slips, kmh_to_ms(v), law) for v in speeds])
+    d = np.array([adhesion_slope(slips, kmh_to_ms(v), law) for v in speeds])
+    csv = out / "fig3_fig4_adhesion.csv"
+    head = "slip," + ",".join(f"mu_{v:g}kmh" for v in speeds) + "," + ",".join(
+        f"dmu_ds_{v:g}kmh" for v in speeds)
+    rows = np.column_stack([slips, mu.T, d.T])
+    csv.write_text(head + "\n" + "\n".join(",".join(f"{x:.9g}" for x in r) for r in rows) + "\n")
+    png = out / "fig3_fig4_adhesion.png"
+    plot_adhesion(slips, speeds, mu, d, png, rho=law.rho)
+    return {"csv": str(csv), "png": str(png)}
+
+
 def write_report(out: str | Path, model_file=None, quick: bool = False, quiet: bool = False,
                  fmu: bool = True) -> Path:
     """Compute everything and write ``out/report.md``; returns its path.
@@ -119,9 +141,7 @@ def write_report(out: str | Path, model_file=None, quick: bool = False, quiet: b
 
     # -- Figs 3-4 --------------------------------------------------------------------------
     step("Figs 3–4")
-    from .cli_rail import figure_adhesion
-
-    figure_adhesion(None, out)
+    write_adhesion_figure(out)
     md += ["## Figs 3–4: adhesion law and its slope (ρ_ad = 0.01)", "",
            "![Figs 3-4](fig3_fig4_adhesion.png)", ""]
 
@@ -181,8 +201,7 @@ def write_report(out: str | Path, model_file=None, quick: bool = False, quiet: b
     ident = ident_v = None
     if fmu:
         step("FMU: build and check")
-        from .cli import slave_source
-        from .fmu_build import build_fmu, validate
+        from .fmu_build import build_fmu, slave_source, validate
         from .identification import compare_fmu_poles
 
         path = build_fmu(slave_source(), out, model_file=model_file)
