@@ -166,6 +166,32 @@ def test_nonlinear_contact_fast_agrees_with_exact(models):
     assert sum(f.boxes_built for f in sim._nonlinear._families.values()) >= 1
 
 
+def test_kept_kernel_arguments_give_the_same_bits(models, monkeypatch):
+    """The per-step path of the nonlinear integrator (the kernel's arguments kept from the
+    last step) against the general path on the same run: identical outputs and states, and
+    the per-step path did take most steps (v and the torque move at every step, s0 once)."""
+    from wheelset_model.stepping.nonlinear_integrator import NonlinearIntegrator
+
+    def inputs(k):
+        return (0.009 if k < 200 else 0.0091), 11.11 + 1e-4 * (k % 500), 10.0 + 50.0 * (k % 7)
+
+    general = NonlinearIntegrator._advance_hot
+    taken = []
+
+    def counting(self, *args):
+        x = general(self, *args)
+        taken.append(x is not None)
+        return x
+
+    monkeypatch.setattr(NonlinearIntegrator, "_advance_hot", counting)
+    names, kept, sim_kept = _run(models["full"], "fast", inputs, 300, contact_model="nonlinear")
+    monkeypatch.setattr(NonlinearIntegrator, "_advance_hot", lambda self, *args: None)
+    _, every, sim_every = _run(models["full"], "fast", inputs, 300, contact_model="nonlinear")
+    assert sum(taken) > 250
+    np.testing.assert_array_equal(kept, every)
+    np.testing.assert_array_equal(sim_kept.state.x, sim_every.state.x)
+
+
 def test_discretisation_value_is_checked(models):
     assert "discretisation = 'quick'" in spec.check_value("discretisation", "quick")
     assert spec.check_value("discretisation", "exact") is None

@@ -189,9 +189,10 @@ class CoSimulation:
             x = self._nonlinear.advance(st.x, st.u, st.s0, st.v, st.A, float(h), st.time,
                                         outputs=dm if box else None)
             y = self._nonlinear.last_output if box else dm.output(x, st.u)
+            finite = True  # the integrator raises on a state that is not finite
         else:
             x, y = dm.advance(st.x, st.u)
-        finite = math.isfinite(x @ x)  # one BLAS call; inf or NaN anywhere makes it so
+            finite = math.isfinite(x @ x)  # one BLAS call; inf or NaN anywhere makes it so
         if not (finite and abs(y[1]) < 1.0 and abs(y[2]) < 1.0):
             if not finite:
                 raise WheelsetError([f"state is no longer finite after the step at t = "
@@ -218,8 +219,8 @@ class CoSimulation:
         out = Outputs(zip(OUTPUTS, y.tolist()), dm)
         if self._nonlinear is not None:  # the full law at the actual slips (eq 23)
             st = self.state
-            fl, fr = self._nonlinear.adhesion_forces(st.x, st.s0, st.v, st.A).tolist()
-            out["adhesion_force_left"], out["adhesion_force_right"] = fl, fr
+            out["adhesion_force_left"], out["adhesion_force_right"] = (
+                self._nonlinear.wheel_forces(st.x, st.s0, st.v, st.A))
         return out
 
     # -- state ------------------------------------------------------------------------------

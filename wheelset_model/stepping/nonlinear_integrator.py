@@ -16,6 +16,7 @@ import scipy.linalg as sla
 from wheelset_model.stepping import etd_kernels as kernels
 from wheelset_model.stepping.discretisation import check_discretisation, column_weights, energy_weights
 from wheelset_model.stepping.matrix_family import MatrixFamily
+from wheelset_model.stepping.step_maps import BoxStep
 from wheelset_model.errors import WheelsetError
 from wheelset_model.rail.nonlinear import (MAX_CONTACT_RATE_STEP, MAX_SUBSTEP, NonlinearOperatingModel,
                         NonlinearWheelsetModel, _mu)
@@ -104,6 +105,7 @@ class NonlinearIntegrator:
         self._obs = None
         self._law_last = self.last_output = self._family_last = None
         self._counts: dict = {}  # step -> substeps of the last step of that size
+        self._hot = None  # the kernel's arguments of the last step (_advance_hot)
         self.cache_size = cache_size
 
     @staticmethod
@@ -235,6 +237,10 @@ class NonlinearIntegrator:
             Slip run-away (|s_i| ≥ 1; s ≤ −1 means the wheel turns backwards) or a state that
             is no longer finite; nothing is returned then (the caller keeps its state).
         """
+        if record is None and self._hot is not None:  # the per-step path of a moving point
+            done = self._advance_hot(x, u, s0, v, A, h, t, outputs)
+            if done is not None:
+                return done
         nom = self._step_model(s0, v, A)
         O, law = self._observations(nom), self._law(nom)
         m, loads = x.shape[0], O.shape[0] > 2
@@ -266,6 +272,9 @@ class NonlinearIntegrator:
                 n = int(sl)
             self._counts[h] = n
             self._check(status, sl, sr, tf, t + h)
+            if hit is not None and ns and nom is self._light:
+                self._hot = (outputs.lb, h, fam, box, Gt, scratch, n, O, law, loads, m, nmin,
+                             h * nom.normal_load * self._coupling(nom) if nom.active else 0.0)
         else:  # substep by substep (the same arithmetic), the state recorded after each
             if ns:
                 kernels.box_basis(geo, ns, nv, s0, v, basis)
@@ -284,6 +293,43 @@ class NonlinearIntegrator:
         self.last_output = yout
         # the wheel forces at the new state (computed by the kernel from the state itself)
         self._forces = (x, (s0, v, A), nom.normal_load * nom.mu0, float(out[m]),
+                        float(out[m + 1]))
+        return x
+
+    def _advance_hot(self, x, u, s0, v, A, h, t, outputs):
+        """:meth:`advance` (no recording) with the arguments of the kernel kept from the last
+        step when this one uses the same output box, substep map box, step and substep count
+        (the case of every step while the operating point moves inside the boxes): the same
+        kernel on the same arguments, so the same bits, without looking them up again.
+        None when the step does not qualify (or the substep count changes): then the caller
+        takes the general path, which keeps the arguments for the next step."""
+        lb, hh, fam, box, Gt, scratch, n, O, law, loads, m, nmin, rate_h = self._hot
+        if not (h == hh and A == 0.0 and type(outputs) is BoxStep and outputs.lb is lb
+                and outputs._basis is None and abs(s0) < 1.0 and MIN_SPEED <= v < math.inf
+                and box.contains(s0, v) and fam._boxes[0][0] is box
+                and (s0, v) not in fam._points):
+            return None
+        ref, light = self._reference, self._light
+        mu0 = _mu(s0, v, ref.law)
+        light.__dict__.update(slip=float(s0), speed=float(v), mu0=mu0)
+        law[0], law[1], law[3] = s0, v, mu0
+        law[7] = ref.law.b * (v * KMH_PER_MS)
+        rate = rate_h / (v * MAX_CONTACT_RATE_STEP) if rate_h else 0.0
+        fam._last = (s0, v)
+        ns, nv = lb.box.degree
+        out, basis, yout = np.empty(m + 3), np.empty(ns * nv), np.empty(lb._O0.shape[0])
+        out[m + 2] = math.nan
+        status, sl, sr, tf = kernels.advance_interpolated(
+            box.coef, box.kept_flat, box.geometry, box.degree[0], box.degree[1], scratch, Gt,
+            O, x, u, n, h / n, t, law, loads, out, nmin, rate, lb._O0, lb._OU, lb._OV,
+            lb._O_index, lb.box.geometry, ns, nv, basis, yout, s0, v, lb.pole_coef)
+        if status == 3:  # another substep count: the general path finds its map
+            return None
+        self._check(status, sl, sr, tf, t + h)
+        outputs.set_basis(basis, float(out[m + 2]))
+        x = out[:m].copy()
+        self.last_output = yout
+        self._forces = (x, (s0, v, A), light.normal_load * mu0, float(out[m]),
                         float(out[m + 1]))
         return x
 
@@ -306,12 +352,17 @@ class NonlinearIntegrator:
     def adhesion_forces(self, x, s0, v, A=0.0) -> np.ndarray:
         """Wheel forces μ(s_i, v)·N_i [N] (the nonlinear eq 23; N_i the actual normal load
         in ``full``, N0 in ``paper``)."""
+        return np.array(self.wheel_forces(x, s0, v, A))
+
+    def wheel_forces(self, x, s0, v, A=0.0) -> tuple:
+        """:meth:`adhesion_forces` as two floats (left, right) [N]."""
         last = self._forces
         if last is not None and last[0] is x and last[1] == (s0, v, A):  # computed by advance
-            return last[2] + np.array(last[3:])
+            return last[2] + last[3], last[2] + last[4]
         nom = self._step_model(s0, v, A)
         O, f = self._observations(nom), np.empty(4)
         if not kernels.state_forces(O, np.ascontiguousarray(x, float), self._law(nom),
                                     O.shape[0] > 2, f):
             _runaway(f[2], f[3], math.nan)
-        return nom.normal_load * nom.mu0 + f[:2]
+        base = nom.normal_load * nom.mu0
+        return base + float(f[0]), base + float(f[1])
