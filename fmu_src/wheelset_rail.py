@@ -129,12 +129,14 @@ class WheelsetRail(Fmi2Slave):
         self._simulation()  # logs why, when the values do not make a model
 
     def do_step(self, current_time, step_size):
-        problem = "; ".join(self._refused.values())
-        sim = None if problem else self._simulation()
-        if problem or sim is None:
-            self.log(f"doStep at t = {current_time:g} s refused: "
-                     f"{problem or self._build_error}", Fmi2Status.error)
-            return False
+        sim = self._sim
+        if self._refused or self._stale or self._build_error or sim is None:
+            problem = "; ".join(self._refused.values())
+            sim = None if problem else self._simulation()
+            if problem or sim is None:
+                self.log(f"doStep at t = {current_time:g} s refused: "
+                         f"{problem or self._build_error}", Fmi2Status.error)
+                return False
         try:
             sim.step(step_size)
             self._y = sim.outputs()

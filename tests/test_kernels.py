@@ -144,10 +144,43 @@ def test_chebyshev_basis_and_interpolant():
     G = np.empty((6, 7))
     kernels.form_interpolant(coef, kept, out, G)
     assert np.allclose(G, (out[kept] @ coef).reshape(6, 7), rtol=0, atol=1e-14)
+    support = np.array([1, 5, 6, 30, 41], np.int64)  # the others: the mean coefficient alone
+    zeroed = coef.copy()
+    zeroed[1:, np.setdiff1d(np.arange(42), support)] = 0.0
+    Gs = zeroed[0].reshape(6, 7).copy()
+    kernels.form_on_support(np.ascontiguousarray(zeroed[:, support]), support, kept, out, Gs)
+    kernels.form_interpolant(zeroed, kept, out, G)
+    np.testing.assert_array_equal(Gs, G)  # the same sum in the same order
     C0, U, V = rng.standard_normal((3, 8)), rng.standard_normal((3, 5)), rng.standard_normal((5, 8))
     index, z, y = np.array([1, 1, 4, 7, 9], np.int64), rng.standard_normal(8), np.empty(3)
     kernels.low_rank_apply(C0, U, V, index, out, z, y)
     assert np.allclose(y, C0 @ z + U @ (out[index] * (V @ z)), rtol=0, atol=1e-13)
+
+
+def test_dropping_small_entries_keeps_the_bound():
+    """``ChebyshevBox.drop_entries``: the interpolant moves by at most the budget (weighted
+    norm) anywhere in the box, the estimate grows by what was dropped, and entries that are
+    constant over the box leave the support."""
+    from wheelset_model.stepping.chebyshev import Group, build_box
+
+    # entries of very different size, as in a map: 12 that do not depend on v, 24 whose
+    # variation is far below the tolerance, 24 that matter
+    scale = np.r_[np.zeros(12), np.full(24, 1e-13), np.ones(24)]
+
+    def f(s, v):
+        return 3.0 + scale * np.sin(2.0 * v + np.arange(60))
+
+    group = Group("g", slice(0, 60), np.ones(60), 1e-8)
+    box = build_box(f, [0.01, 10.0], [0.01, 12.0], [group])
+    before, est = box.coef.copy(), box.estimate["g"]
+    budget = 0.25 * group.tol
+    box.drop_entries(group, budget)
+    np.testing.assert_array_equal(box.support, np.arange(36, 60))
+    assert box.estimate["g"] - est <= budget
+    for v in np.linspace(10.0, 12.0, 41):
+        w = box.weights(0.01, v)
+        assert np.linalg.norm(w @ box.coef - w @ before) <= budget
+        assert np.linalg.norm(w @ box.coef - f(0.01, v)) <= box.estimate["g"] * 1.01
 
 
 def test_linear_step_kernels_against_numpy():

@@ -187,7 +187,7 @@ class CoSimulation:
             # y0 here, the same arithmetic as outputs() at a point not stepped yet
             box = isinstance(dm, BoxStep)
             x = self._nonlinear.advance(st.x, st.u, st.s0, st.v, st.A, float(h), st.time,
-                                        outputs=dm if box else None)
+                                        None, dm if box else None)
             y = self._nonlinear.last_output if box else dm.output(x, st.u)
             finite = True  # the integrator raises on a state that is not finite
         else:

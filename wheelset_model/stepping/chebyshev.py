@@ -131,6 +131,33 @@ class ChebyshevBox:
         self.geometry = np.array(self._centre + self._scale)
         self.kept_flat = np.ascontiguousarray(self.kept_flat, np.int64)
         self.coef = np.ascontiguousarray(self.coef)
+        #: entries of the value that vary over the box (all, unless :meth:`drop_entries`)
+        #: and the kept coefficients restricted to them (for
+        #: :func:`~wheelset_model.stepping.kernels.form_on_support`)
+        self.support = np.arange(self.coef.shape[1], dtype=np.int64)
+        self.support_coef = self.coef
+
+    def drop_entries(self, group: Group, budget: float) -> None:
+        """Set to zero the entries of the higher coefficients (all but the mean) that are
+        negligible in ``group``'s norm: for each coefficient the smallest weighted entries
+        whose norm adds up to at most ``budget``/(number of higher coefficients).  Since
+        |T_k| ≤ 1 on the box the interpolant moves by at most ``budget`` in that norm (added
+        to :attr:`estimate`).  Entries left with the mean alone are constant over the box:
+        :attr:`support` lists the others."""
+        c = self.coef.copy()
+        higher = c.shape[0] - 1
+        dropped = 0.0
+        for k in range(1, c.shape[0]):
+            a = (group.weights * c[k, group.index]) ** 2
+            order = np.argsort(a)
+            n = int(np.searchsorted(np.sqrt(np.cumsum(a[order])), budget / higher, "right"))
+            c[k, np.arange(c.shape[1])[group.index][order[:n]]] = 0.0
+            dropped += float(np.sqrt(a[order[:n]].sum()))
+        self.coef = c
+        self.support = np.ascontiguousarray(np.nonzero(np.any(c[1:] != 0.0, axis=0))[0],
+                                            np.int64)
+        self.support_coef = np.ascontiguousarray(c[:, self.support])
+        self.estimate[group.name] += dropped
 
     def contains(self, s: float, v: float) -> bool:
         lo, hi = self._lo, self._hi

@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from wheelset_model.stepping.jit import JIT
-from wheelset_model.stepping.kernels import box_basis, form_interpolant, low_rank_apply
+from wheelset_model.stepping.kernels import box_basis, form_on_support, low_rank_apply
 
 _TWO_OVER_PI = 2.0 / math.pi
 
@@ -211,12 +211,13 @@ def _outputs(C0, U, V, index, basis, out, m, u, yout):
 
 
 @JIT(cache=True)
-def advance_interpolated(coef, kept, geo, ns, nv, scratch, Gt, O, x, u, nsub, hs, t, law,
+def advance_interpolated(coef, support, kept, geo, ns, nv, scratch, Gt, O, x, u, nsub, hs, t, law,
                          loads, out, nmin, rate, C0, U, V, index, lgeo, lns, lnv, basis, yout,
                          s0, v, pcoef):
     """:func:`advance_step` with the substep map interpolated at (s0, v) first — formed into
     ``Gt`` from the kept coefficients ``coef``/``kept`` of a box of geometry ``geo`` and
-    ``ns``×``nv`` nodes (``scratch``: its basis) — and the basis of the output map's box
+    ``ns``×``nv`` nodes (``scratch``: its basis), restricted to the entries ``support`` that
+    vary over the box (``Gt`` holds the mean coefficient elsewhere) — and the basis of the output map's box
     (``lgeo``, ``lns``×``lnv``) computed into ``basis``: the whole interpolated step in one
     call, and with it the largest interpolated pole real part max_j (basis·pcoef)_j into
     ``out[m + 2]`` (NaN when not computed).  The map is formed only when the substep count
@@ -226,7 +227,7 @@ def advance_interpolated(coef, kept, geo, ns, nv, scratch, Gt, O, x, u, nsub, hs
         if need != nsub:
             return 3, float(need), 0.0, t
     box_basis(geo, ns, nv, s0, v, scratch)
-    form_interpolant(coef, kept, scratch, Gt)
+    form_on_support(coef, support, kept, scratch, Gt)
     m = x.shape[0]
     out[m + 2] = np.nan
     if lns > 0:

@@ -56,6 +56,26 @@ def form_interpolant(coef, kept, basis, out):
 
 
 @JIT(cache=True)
+def form_on_support(coef, support, kept, basis, out):
+    """:func:`form_interpolant` for the entries ``support`` of ``out`` (flattened) only,
+    ``coef`` the kept coefficients restricted to them; the other entries are left as they
+    are (the caller has set them to the mean coefficient: constant over the box).  The
+    same sum in the same order, so the same bits."""
+    flat = out.reshape(-1)
+    n = support.shape[0]
+    acc = np.empty(n)
+    w0 = basis[kept[0]]
+    for i in range(n):
+        acc[i] = w0 * coef[0, i]
+    for k in range(1, coef.shape[0]):
+        wk = basis[kept[k]]
+        for i in range(n):
+            acc[i] += wk * coef[k, i]
+    for i in range(n):
+        flat[support[i]] = acc[i]
+
+
+@JIT(cache=True)
 def low_rank_apply(C0, U, V, index, basis, z, out):
     """``out = C0 z + U (basis[index] ⊙ (V z))``: an interpolated matrix (mean coefficient
     dense, the others as low-rank factors) applied to ``z``."""

@@ -44,8 +44,8 @@ class MatrixFamily:
             if box.contains(s0, v) and (s0, v) not in self._points:
                 self._last = (s0, v)
                 buffers = self._buffers
-                if buffers is None or buffers[0] is not box:
-                    buffers = self._buffers = (box, np.empty(shape),
+                if buffers is None or buffers[0] is not box:  # entries off the support: the mean
+                    buffers = self._buffers = (box, box.coef[0].reshape(shape).copy(),
                                                np.empty(box.degree[0] * box.degree[1]))
                 return buffers
         return None
@@ -86,6 +86,9 @@ class MatrixFamily:
             except BoxFailed as exc:
                 ws, wv = (0.5 * ws, wv) if exc.direction == 0 else (ws, 0.5 * wv)
                 continue
+            # the half of the tolerance the box leaves to its user: half of it for entries
+            # too small to matter (the kernel then forms only the entries that vary)
+            box.drop_entries(group, 0.25 * tol)
             self._widths = (ws, wv)
             self._boxes.insert(0, (box, first.shape))
             del self._boxes[CACHE_SIZE:]

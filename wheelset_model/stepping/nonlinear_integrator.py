@@ -258,9 +258,10 @@ class NonlinearIntegrator:
                 if hit is not None:  # map formed and output basis computed by the kernel
                     box, Gt, scratch = hit
                     status, sl, sr, tf = kernels.advance_interpolated(
-                        box.coef, box.kept_flat, box.geometry, box.degree[0], box.degree[1],
-                        scratch, Gt, O, x, u, n, h / n, t, law, loads, out, nmin, rate, C0, U,
-                        V, index, geo, ns, nv, basis, yout, s0, v, pcoef)
+                        box.support_coef, box.support, box.kept_flat, box.geometry,
+                        box.degree[0], box.degree[1], scratch, Gt, O, x, u, n, h / n, t, law,
+                        loads, out, nmin, rate, C0, U, V, index, geo, ns, nv, basis, yout, s0,
+                        v, pcoef)
                 else:
                     if ns:
                         kernels.box_basis(geo, ns, nv, s0, v, basis)
@@ -273,8 +274,8 @@ class NonlinearIntegrator:
             self._counts[h] = n
             self._check(status, sl, sr, tf, t + h)
             if hit is not None and ns and nom is self._light:
-                self._hot = (outputs.lb, h, fam, box, Gt, scratch, n, O, law, loads, m, nmin,
-                             h * nom.normal_load * self._coupling(nom) if nom.active else 0.0)
+                self._keep_hot(outputs.lb, h, fam, box, Gt, scratch, n, O, law, loads, m,
+                               nmin, nom)
         else:  # substep by substep (the same arithmetic), the state recorded after each
             if ns:
                 kernels.box_basis(geo, ns, nv, s0, v, basis)
@@ -303,7 +304,8 @@ class NonlinearIntegrator:
         kernel on the same arguments, so the same bits, without looking them up again.
         None when the step does not qualify (or the substep count changes): then the caller
         takes the general path, which keeps the arguments for the next step."""
-        lb, hh, fam, box, Gt, scratch, n, O, law, loads, m, nmin, rate_h = self._hot
+        lb, hh, fam, box, n, hs, law, loads, m, nmin, rate_h, out, nbasis, ny, before, after = (
+            self._hot)
         if not (h == hh and A == 0.0 and type(outputs) is BoxStep and outputs.lb is lb
                 and outputs._basis is None and abs(s0) < 1.0 and MIN_SPEED <= v < math.inf
                 and box.contains(s0, v) and fam._boxes[0][0] is box
@@ -311,18 +313,17 @@ class NonlinearIntegrator:
             return None
         ref, light = self._reference, self._light
         mu0 = _mu(s0, v, ref.law)
-        light.__dict__.update(slip=float(s0), speed=float(v), mu0=mu0)
+        d = light.__dict__
+        d["slip"], d["speed"], d["mu0"] = float(s0), float(v), mu0
         law[0], law[1], law[3] = s0, v, mu0
         law[7] = ref.law.b * (v * KMH_PER_MS)
         rate = rate_h / (v * MAX_CONTACT_RATE_STEP) if rate_h else 0.0
         fam._last = (s0, v)
-        ns, nv = lb.box.degree
-        out, basis, yout = np.empty(m + 3), np.empty(ns * nv), np.empty(lb._O0.shape[0])
+        basis, yout = np.empty(nbasis), np.empty(ny)
         out[m + 2] = math.nan
         status, sl, sr, tf = kernels.advance_interpolated(
-            box.coef, box.kept_flat, box.geometry, box.degree[0], box.degree[1], scratch, Gt,
-            O, x, u, n, h / n, t, law, loads, out, nmin, rate, lb._O0, lb._OU, lb._OV,
-            lb._O_index, lb.box.geometry, ns, nv, basis, yout, s0, v, lb.pole_coef)
+            *before, x, u, n, hs, t, law, loads, out, nmin, rate, *after, basis, yout, s0, v,
+            lb.pole_coef)
         if status == 3:  # another substep count: the general path finds its map
             return None
         self._check(status, sl, sr, tf, t + h)
@@ -332,6 +333,16 @@ class NonlinearIntegrator:
         self._forces = (x, (s0, v, A), light.normal_load * mu0, float(out[m]),
                         float(out[m + 1]))
         return x
+
+    def _keep_hot(self, lb, h, fam, box, Gt, scratch, n, O, law, loads, m, nmin, nom):
+        """Keep the kernel's arguments of this step for :meth:`_advance_hot`."""
+        ns, nv = lb.box.degree
+        before = (box.support_coef, box.support, box.kept_flat, box.geometry, box.degree[0],
+                  box.degree[1], scratch, Gt, O)
+        after = (lb._O0, lb._OU, lb._OV, lb._O_index, lb.box.geometry, ns, nv)
+        rate_h = h * nom.normal_load * self._coupling(nom) if nom.active else 0.0
+        self._hot = (lb, h, fam, box, n, h / n, law, loads, m, nmin, rate_h, np.empty(m + 3),
+                     ns * nv, lb._O0.shape[0], before, after)
 
     @staticmethod
     def _check(status, sl, sr, tf, t_end):
