@@ -144,11 +144,14 @@ def test_chebyshev_basis_and_interpolant():
     G = np.empty((6, 7))
     kernels.form_interpolant(coef, kept, out, G)
     assert np.allclose(G, (out[kept] @ coef).reshape(6, 7), rtol=0, atol=1e-14)
-    support = np.array([1, 5, 6, 30, 41], np.int64)  # the others: the mean coefficient alone
+    support = np.array([5, 1, 30, 6, 41], np.int64)  # the others: the mean coefficient alone
+    lengths = np.array([5, 5, 5, 2], np.int64)  # the last three need no 4th coefficient
     zeroed = coef.copy()
     zeroed[1:, np.setdiff1d(np.arange(42), support)] = 0.0
+    zeroed[3, [30, 6, 41]] = 0.0
     Gs = zeroed[0].reshape(6, 7).copy()
-    kernels.form_on_support(np.ascontiguousarray(zeroed[:, support]), support, kept, out, Gs)
+    kernels.form_on_support(np.ascontiguousarray(zeroed[:, support]), support, lengths, kept,
+                            out, Gs)
     kernels.form_interpolant(zeroed, kept, out, G)
     np.testing.assert_array_equal(Gs, G)  # the same sum in the same order
     C0, U, V = rng.standard_normal((3, 8)), rng.standard_normal((3, 5)), rng.standard_normal((5, 8))
@@ -175,7 +178,9 @@ def test_dropping_small_entries_keeps_the_bound():
     before, est = box.coef.copy(), box.estimate["g"]
     budget = 0.25 * group.tol
     box.drop_entries(group, budget)
-    np.testing.assert_array_equal(box.support, np.arange(36, 60))
+    np.testing.assert_array_equal(np.sort(box.support), np.arange(36, 60))
+    k = np.arange(box.coef.shape[0])[:, None]
+    assert not np.any(box.support_coef[(k >= 1) & (np.arange(24) >= box.support_lengths[:, None])])
     assert box.estimate["g"] - est <= budget
     for v in np.linspace(10.0, 12.0, 41):
         w = box.weights(0.01, v)

@@ -131,11 +131,12 @@ class ChebyshevBox:
         self.geometry = np.array(self._centre + self._scale)
         self.kept_flat = np.ascontiguousarray(self.kept_flat, np.int64)
         self.coef = np.ascontiguousarray(self.coef)
-        #: entries of the value that vary over the box (all, unless :meth:`drop_entries`)
-        #: and the kept coefficients restricted to them (for
+        #: entries of the value that vary over the box (all, unless :meth:`drop_entries`),
+        #: the kept coefficients restricted to them and how many entries each one reaches (for
         #: :func:`~wheelset_model.stepping.kernels.form_on_support`)
         self.support = np.arange(self.coef.shape[1], dtype=np.int64)
         self.support_coef = self.coef
+        self.support_lengths = np.full(self.coef.shape[0], self.coef.shape[1], np.int64)
 
     def drop_entries(self, group: Group, budget: float) -> None:
         """Set to zero the entries of the higher coefficients (all but the mean) that are
@@ -145,7 +146,7 @@ class ChebyshevBox:
         to :attr:`estimate`).  Entries left with the mean alone are constant over the box:
         :attr:`support` lists the others."""
         c = self.coef.copy()
-        higher = c.shape[0] - 1
+        higher = c.shape[0] - 1  # 0: the mean alone, nothing varies over the box
         dropped = 0.0
         for k in range(1, c.shape[0]):
             a = (group.weights * c[k, group.index]) ** 2
@@ -154,9 +155,16 @@ class ChebyshevBox:
             c[k, np.arange(c.shape[1])[group.index][order[:n]]] = 0.0
             dropped += float(np.sqrt(a[order[:n]].sum()))
         self.coef = c
-        self.support = np.ascontiguousarray(np.nonzero(np.any(c[1:] != 0.0, axis=0))[0],
-                                            np.int64)
+        # entries by the last coefficient they need, deepest first: coefficient k then
+        # applies to the first support_lengths[k] entries of the support
+        nonzero = c[1:] != 0.0
+        depth = (np.where(nonzero.any(axis=0), c.shape[0] - np.argmax(nonzero[::-1], axis=0), 0)
+                 if higher else np.zeros(c.shape[1], int))
+        order = np.argsort(-depth, kind="stable")
+        self.support = np.ascontiguousarray(order[depth[order] > 0], np.int64)
         self.support_coef = np.ascontiguousarray(c[:, self.support])
+        self.support_lengths = np.array([len(self.support)] + [
+            int(np.sum(depth >= k + 1)) for k in range(1, c.shape[0])], np.int64)
         self.estimate[group.name] += dropped
 
     def contains(self, s: float, v: float) -> bool:

@@ -211,13 +211,14 @@ def _outputs(C0, U, V, index, basis, out, m, u, yout):
 
 
 @JIT(cache=True)
-def advance_interpolated(coef, support, kept, geo, ns, nv, scratch, Gt, O, x, u, nsub, hs, t, law,
+def advance_interpolated(coef, support, lengths, kept, geo, ns, nv, scratch, Gt, O, x, u, nsub, hs, t, law,
                          loads, out, nmin, rate, C0, U, V, index, lgeo, lns, lnv, basis, yout,
                          s0, v, pcoef):
     """:func:`advance_step` with the substep map interpolated at (s0, v) first — formed into
     ``Gt`` from the kept coefficients ``coef``/``kept`` of a box of geometry ``geo`` and
     ``ns``×``nv`` nodes (``scratch``: its basis), restricted to the entries ``support`` that
-    vary over the box (``Gt`` holds the mean coefficient elsewhere) — and the basis of the output map's box
+    vary over the box (``lengths``: :func:`~wheelset_model.stepping.kernels.form_on_support`;
+    ``Gt`` holds the mean coefficient elsewhere) — and the basis of the output map's box
     (``lgeo``, ``lns``×``lnv``) computed into ``basis``: the whole interpolated step in one
     call, and with it the largest interpolated pole real part max_j (basis·pcoef)_j into
     ``out[m + 2]`` (NaN when not computed).  The map is formed only when the substep count
@@ -227,7 +228,7 @@ def advance_interpolated(coef, support, kept, geo, ns, nv, scratch, Gt, O, x, u,
         if need != nsub:
             return 3, float(need), 0.0, t
     box_basis(geo, ns, nv, s0, v, scratch)
-    form_on_support(coef, support, kept, scratch, Gt)
+    form_on_support(coef, support, lengths, kept, scratch, Gt)
     m = x.shape[0]
     out[m + 2] = np.nan
     if lns > 0:

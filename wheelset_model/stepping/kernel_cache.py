@@ -30,15 +30,16 @@ def warm_up() -> None:
                   np.zeros((1, m + p + 1)), np.zeros(3, np.int64), 2, basis, x, u,
                   np.zeros(m), yout)
     box_basis(geo, 3, 3, 0.0, 0.0, basis)  # numpy and Python floats: one signature
-    form_on_support(np.zeros((1, 2)), np.zeros(2, np.int64), np.zeros(1, np.int64), basis,
-                    np.zeros((1, 2)))
+    form_on_support(np.zeros((1, 2)), np.zeros(2, np.int64), np.full(1, 2, np.int64),
+                    np.zeros(1, np.int64), basis, np.zeros((1, 2)))
     low_rank_apply(C0, U, V, index, basis, np.zeros(m + p + 1), yout)
     wheel_forces(np.zeros(q), law, True, np.zeros(4))
     state_forces(O, x, law, True, np.zeros(4))
     substep_count(O, x, law, 1, 1.0)
     advance_step(Gt, O, x, u, 1, 1e-4, 0.0, law, True, out, 1, 0.0, C0, U, V, index, basis, yout)
     support = np.arange(Gt.size, dtype=np.int64)
-    advance_interpolated(np.zeros((1, Gt.size)), support, np.zeros(1, np.int64), geo, 3, 3,
+    advance_interpolated(np.zeros((1, Gt.size)), support, np.ones(1, np.int64),
+                         np.zeros(1, np.int64), geo, 3, 3,
                          np.zeros(9),
                          Gt, O, x, u, 1, 1e-4, 0.0, law, True, out, 1, 0.0, C0, U, V, index,
                          geo, 3, 3, basis, yout, 0.0, 0.0, np.zeros((9, 1)))

@@ -56,11 +56,12 @@ def form_interpolant(coef, kept, basis, out):
 
 
 @JIT(cache=True)
-def form_on_support(coef, support, kept, basis, out):
+def form_on_support(coef, support, lengths, kept, basis, out):
     """:func:`form_interpolant` for the entries ``support`` of ``out`` (flattened) only,
-    ``coef`` the kept coefficients restricted to them; the other entries are left as they
-    are (the caller has set them to the mean coefficient: constant over the box).  The
-    same sum in the same order, so the same bits."""
+    ``coef`` the kept coefficients restricted to them, coefficient k reaching the first
+    ``lengths[k]`` of them (zero beyond); the other entries are left as they are (the caller
+    has set them to the mean coefficient: constant over the box).  The same sum in the same
+    order, so the same bits."""
     flat = out.reshape(-1)
     n = support.shape[0]
     acc = np.empty(n)
@@ -69,7 +70,7 @@ def form_on_support(coef, support, kept, basis, out):
         acc[i] = w0 * coef[0, i]
     for k in range(1, coef.shape[0]):
         wk = basis[kept[k]]
-        for i in range(n):
+        for i in range(lengths[k]):
             acc[i] += wk * coef[k, i]
     for i in range(n):
         flat[support[i]] = acc[i]

@@ -258,7 +258,7 @@ class NonlinearIntegrator:
                 if hit is not None:  # map formed and output basis computed by the kernel
                     box, Gt, scratch = hit
                     status, sl, sr, tf = kernels.advance_interpolated(
-                        box.support_coef, box.support, box.kept_flat, box.geometry,
+                        box.support_coef, box.support, box.support_lengths, box.kept_flat, box.geometry,
                         box.degree[0], box.degree[1], scratch, Gt, O, x, u, n, h / n, t, law,
                         loads, out, nmin, rate, C0, U, V, index, geo, ns, nv, basis, yout, s0,
                         v, pcoef)
@@ -337,7 +337,7 @@ class NonlinearIntegrator:
     def _keep_hot(self, lb, h, fam, box, Gt, scratch, n, O, law, loads, m, nmin, nom):
         """Keep the kernel's arguments of this step for :meth:`_advance_hot`."""
         ns, nv = lb.box.degree
-        before = (box.support_coef, box.support, box.kept_flat, box.geometry, box.degree[0],
+        before = (box.support_coef, box.support, box.support_lengths, box.kept_flat, box.geometry, box.degree[0],
                   box.degree[1], scratch, Gt, O)
         after = (lb._O0, lb._OU, lb._OV, lb._O_index, lb.box.geometry, ns, nv)
         rate_h = h * nom.normal_load * self._coupling(nom) if nom.active else 0.0
