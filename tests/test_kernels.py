@@ -56,14 +56,14 @@ def _run(no_jit: bool) -> dict:
 
 
 def test_compiled_kernels_equal_their_interpreted_source():
-    """The same source, compiled (Numba) and interpreted: the same states (the kernels use no
-    fast-math, so the compiled arithmetic rounds as the interpreted one; observed: equal to
-    round-off)."""
+    """The same source, compiled (Numba) and interpreted: the same states to round-off (the
+    compiled substep product may fuse multiply-adds, nothing else of fast-math; 12 steps of
+    10 substeps)."""
     compiled, interpreted = _run(False), _run(True)
     assert compiled["compiled"] and not interpreted["compiled"]
     a, b = np.array(compiled["x"]), np.array(interpreted["x"])
     assert np.abs(a).max() > 0
-    assert np.abs(a - b).max() <= 1e-13 * np.abs(b).max()
+    assert np.abs(a - b).max() <= 1e-14 * np.abs(b).max()  # observed 8.6e-16
 
 
 @pytest.fixture(scope="module")

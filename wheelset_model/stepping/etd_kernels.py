@@ -173,20 +173,25 @@ def advance_step(Gt, O, x, u, nsub, hs, t, law, loads, out, nmin, rate, C0, U, V
     return 0, 0.0, 0.0, tk
 
 
-@JIT(cache=True)
+@JIT(cache=True, fastmath={"contract"})
 def _apply_transposed(Gt, ncols, z, y):
-    """y = M z for M = Gt[:ncols]ᵀ, two columns of M (rows of Gt) at a time."""
+    """y = M z for M = Gt[:ncols]ᵀ, four columns of M (rows of Gt) at a time (one load and
+    store of y per four columns: the product is bound by memory traffic; fused multiply-adds
+    allowed, nothing else of fast-math, so non-finite values still propagate)."""
     rows = y.shape[0]
     for r in range(rows):
         y[r] = 0.0
-    for c in range(0, ncols - 1, 2):
-        z1, z2 = z[c], z[c + 1]
+    c = 0
+    while c + 3 < ncols:
+        z1, z2, z3, z4 = z[c], z[c + 1], z[c + 2], z[c + 3]
         for r in range(rows):
-            y[r] += Gt[c, r] * z1 + Gt[c + 1, r] * z2
-    if ncols % 2:
-        zc = z[ncols - 1]
+            y[r] += (Gt[c, r] * z1 + Gt[c + 1, r] * z2) + (Gt[c + 2, r] * z3 + Gt[c + 3, r] * z4)
+        c += 4
+    while c < ncols:
+        zc = z[c]
         for r in range(rows):
-            y[r] += Gt[ncols - 1, r] * zc
+            y[r] += Gt[c, r] * zc
+        c += 1
 
 
 @JIT(cache=True)
