@@ -9,6 +9,12 @@ import numpy as np
 
 from wheelset_model.stepping.jit import JIT
 
+#: Fast-math flags of the matrix–vector kernels: the sums may be reassociated (so that they
+#: vectorise; each sum is otherwise one chain of dependent additions) and multiply-adds
+#: fused.  No other flag: NaN and inf still propagate to the finiteness checks.  The results
+#: differ from the interpreted source by round-off (tests/test_kernels.py).
+REDUCTION = {"reassoc", "contract"}
+
 
 @JIT(cache=True)
 def tensor_basis(xs, xv, ns, nv, out):
@@ -76,7 +82,7 @@ def form_on_support(coef, support, lengths, kept, basis, out):
         flat[support[i]] = acc[i]
 
 
-@JIT(cache=True)
+@JIT(cache=True, fastmath=REDUCTION)
 def low_rank_apply(C0, U, V, index, basis, z, out):
     """``out = C0 z + U (basis[index] ⊙ (V z))``: an interpolated matrix (mean coefficient
     dense, the others as low-rank factors) applied to ``z``."""
@@ -96,7 +102,7 @@ def low_rank_apply(C0, U, V, index, basis, z, out):
         out[i] = acc
 
 
-@JIT(cache=True)
+@JIT(cache=True, fastmath=REDUCTION)
 def dense_step(Phi, Gam, x, u, xout):
     """xout = Φ x + Γ u (a zero-order-hold step)."""
     for i in range(Phi.shape[0]):
@@ -108,7 +114,7 @@ def dense_step(Phi, Gam, x, u, xout):
         xout[i] = acc
 
 
-@JIT(cache=True)
+@JIT(cache=True, fastmath=REDUCTION)
 def dense_output(C, D, y0, x, u, yout):
     """yout = C x + D u + y0 (the outputs of a state)."""
     for i in range(C.shape[0]):
@@ -120,7 +126,7 @@ def dense_output(C, D, y0, x, u, yout):
         yout[i] = acc + y0[i]
 
 
-@JIT(cache=True)
+@JIT(cache=True, fastmath=REDUCTION)
 def low_rank_step(SU, SV, OU, OV, gather, split, basis, x, u, xout, yout):
     """One step of an interpolated linear model: with w = basis[gather],
     xout = SU (w[:split] ⊙ (SV [x; u])) and yout = OU (w[split:] ⊙ (OV [xout; u; 1])) (the
