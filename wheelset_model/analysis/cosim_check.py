@@ -11,10 +11,12 @@ Checks (:func:`verify_cosimulation`), at one operating point:
 * run-away: a motor-torque pulse, nonlinear contact, 2 s: the wheelset FMU must not stop
   (it stops with fmi2Error when |s| ≥ 1) and the slip must return to s0;
 * torsion: the wheel twist's envelope over the last 10 % of the run below 10 % of its peak;
-* poles: a very small pulse (the nonlinear contact then acts as its linearisation),
-  ERA (``control.era``) on the free response of slip, twist and
-  coupling torque, each predicted pole that the pulse excites compared with the nearest
-  identified one, |Δλ|/|λ|.
+* poles: a small pulse, with both signs on the nonlinear contact (the odd part of the
+  response is its linearisation), ERA (``control.era``, order from the Hankel singular
+  values) on the free response of slip, twist and coupling torque, each predicted pole that
+  the pulse excites compared with the nearest identified one, |Δλ|/|λ|, and with the nearest
+  pole of the co-simulation's own discrete model (:mod:`~wheelset_model.analysis.cosim_poles`),
+  which separates the identification error from the explicit coupling's.
 """
 
 from __future__ import annotations
@@ -24,7 +26,9 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-from wheelset_model.analysis.drive_loop import TWO_PI, ZERO_POLE, AntiSlipController, DriveParameters, closed_loop_statespace
+from wheelset_model.analysis.cosim_poles import (compare_poles, cosim_discrete_model,  # noqa: F401
+                                                 discrete_poles, excited_poles, identify_poles)
+from wheelset_model.analysis.drive_loop import TWO_PI, AntiSlipController, DriveParameters, closed_loop_statespace
 
 
 @dataclass(frozen=True)
@@ -207,53 +211,14 @@ def loop_setup(wheelset_fmu, drive_fmu, slip, speed, controller, drive, radius, 
         stop_time=stop_time, step=step)
 
 
-def excited_poles(cl, fmax_hz: float = 150.0, rtol: float = 1e-2) -> np.ndarray:
-    """Poles of ``cl`` (Im ≥ 0, 0 < |λ| < 2π·fmax) whose modal residue from the input to the
-    outputs (each scaled to unit norm) exceeds ``rtol`` of the largest: the modes a pulse
-    shows in the outputs.  1 %: below it ERA on the 0.08 s records does not find a pole to
-    1 % (the full model's overdamped 1st vertical bending, which the normal-load coupling
-    shows in the slip with 1.3e-3 of the largest residue at s0 = 0.014, 40 km/h, came out
-    8.5 % off; the weakest pole kept there has 3e-2)."""
-    A, B, C = np.asarray(cl.A), np.asarray(cl.B), np.asarray(cl.C)
-    lam, V = np.linalg.eig(A)
-    W = np.linalg.inv(V)
-    Cn = C / np.linalg.norm(C, axis=1, keepdims=True)
-    res = np.linalg.norm(Cn @ V, axis=0) * np.abs(W @ B[:, 0])
-    keep = ((lam.imag >= -1e-9) & (np.abs(lam) > ZERO_POLE) & (np.abs(lam) < TWO_PI * fmax_hz)
-            & (res > rtol * res.max()))
-    p = lam[keep]
-    return p[np.argsort(np.abs(p))]
-
-
-def identify_poles(rec: CosimRecord, slip: float, t_from: float, duration: float = 0.08,
-                   sample: float = 1e-4, order: int = 20) -> np.ndarray:
-    """Continuous poles [1/s] from ERA on the free response (``t_from`` … + ``duration`` [s],
-    resampled every ``sample`` s) of slip, twist and coupling torque, each scaled to unit
-    RMS."""
-    import control
-
-    t = rec.time
-    decimate = max(1, int(round(sample / (t[1] - t[0]))))
-    sel = np.nonzero((t >= t_from - 1e-12) & (t <= t_from + duration + 1e-12))[0][::decimate]
-    Y = np.array([rec["wheelset.slip_left"][sel] - slip, rec["wheelset.wheel_twist"][sel],
-                  rec["drive.torque"][sel]])
-    Y = Y / np.sqrt(np.mean(Y**2, axis=1, keepdims=True))
-    m = (Y.shape[1] - 1) // 2
-    dt = (t[1] - t[0]) * decimate
-    sysd, _ = control.era(Y[:, None, :], r=order, m=m, n=m, dt=dt)
-    z = np.linalg.eigvals(sysd.A)
-    return np.log(z[np.abs(z) > 1e-300].astype(complex)) / dt
-
-
-def compare_poles(predicted: np.ndarray, identified: np.ndarray):
-    """Nearest identified pole to each predicted one and the relative errors |Δλ|/|λ|."""
-    near = np.array([identified[int(np.argmin(np.abs(identified - p)))] for p in predicted])
-    return near, np.abs(near - predicted) / np.abs(predicted)
-
-
 @dataclass
 class CosimVerification:
-    """Result at one operating point (SI; poles in 1/s)."""
+    """Result at one operating point (SI; poles in 1/s).  ``predicted``: the python-control
+    poles compared; ``identified`` (``_linear``: linear-contact FMU): the nearest identified
+    pole to each; ``discrete``: the nearest pole of the co-simulation's own discrete model
+    (:func:`~wheelset_model.analysis.cosim_poles.cosim_discrete_model`, as log(z)/h), which
+    splits each error into identification (identified vs discrete) and explicit coupling
+    (discrete vs predicted)."""
 
     slip: float
     speed: float
@@ -268,6 +233,7 @@ class CosimVerification:
     identified_linear: np.ndarray
     relative_errors_linear: np.ndarray
     open_loop_runaway: dict | None = None
+    discrete: np.ndarray | None = None
 
     @property
     def max_relative_error(self) -> float:
@@ -278,38 +244,69 @@ class CosimVerification:
         """Mask of the compared poles that are complex (|Im λ| > 1e-6·|λ|)."""
         return np.abs(self.predicted.imag) > 1e-6 * np.abs(self.predicted)
 
+    def _max(self, errors, mask) -> float | None:
+        e = errors[mask]
+        return float(e.max()) if len(e) else None
+
     @property
     def max_relative_error_oscillatory(self) -> float:
-        """Largest |Δλ|/|λ| over the complex poles (nonlinear contact); the real poles of the
-        scheduled design are not identifiable to 1 % from these records (docs/control.md)."""
-        e = self.relative_errors[self.oscillatory]
-        return float(e.max()) if len(e) else np.nan
+        """Largest |Δλ|/|λ| over the complex poles (nonlinear contact)."""
+        e = self._max(self.relative_errors, self.oscillatory)
+        return np.nan if e is None else e
+
+    @property
+    def coupling_errors(self) -> np.ndarray:
+        """|discrete − predicted|/|λ|: the pole shift of the explicit coupling."""
+        return np.abs(self.discrete - self.predicted) / np.abs(self.predicted)
+
+    def identification_errors(self, linear: bool = False) -> np.ndarray:
+        """|identified − discrete|/|λ|: the error of the identification alone."""
+        ident = self.identified_linear if linear else self.identified
+        return np.abs(ident - self.discrete) / np.abs(self.predicted)
 
     def passed(self, pole_tolerance: float = 0.01) -> bool:
-        return (self.runaway is None and self.twist_decay < 0.1
-                and self.final_slip_deviation < 0.1 * self.peak_slip_deviation
-                and self.max_relative_error < pole_tolerance)
+        """No run-away, decay, and every compared pole within ``pole_tolerance`` on both
+        contact models."""
+        return bool(self.runaway is None and self.twist_decay < 0.1
+                    and self.final_slip_deviation < 0.1 * self.peak_slip_deviation
+                    and len(self.predicted) > 0
+                    and self.max_relative_error < pole_tolerance
+                    and self.relative_errors_linear.max() < pole_tolerance)
 
     def to_dict(self) -> dict:
         from wheelset_model.units import ms_to_kmh
 
-        return {"s0": self.slip, "speed_kmh": ms_to_kmh(self.speed), "runner": self.runner,
-                "runaway": self.runaway, "peak_slip_deviation": self.peak_slip_deviation,
-                "final_slip_deviation": self.final_slip_deviation,
-                "twist_decay": self.twist_decay,
-                "open_loop_runaway": self.open_loop_runaway,
-                "poles": [{"predicted_hz": [p.real / TWO_PI, p.imag / TWO_PI],
-                           "identified_hz": [i.real / TWO_PI, i.imag / TWO_PI],
-                           "relative_error": float(e)}
-                          for p, i, e in zip(self.predicted, self.identified,
-                                             self.relative_errors)],
-                "max_relative_error": self.max_relative_error,
-                "max_relative_error_oscillatory": self.max_relative_error_oscillatory,
-                "max_relative_error_oscillatory_linear_contact":
-                    float(self.relative_errors_linear[self.oscillatory].max())
-                    if self.oscillatory.any() else None,
-                "max_relative_error_linear_contact": float(self.relative_errors_linear.max()),
-                "passed": self.passed()}
+        real, lin = ~self.oscillatory, self.relative_errors_linear
+        coupling = self.coupling_errors if self.discrete is not None else None
+        poles = []
+        for k, (p, i, e) in enumerate(zip(self.predicted, self.identified,
+                                          self.relative_errors)):
+            row = {"predicted_hz": [p.real / TWO_PI, p.imag / TWO_PI],
+                   "identified_hz": [i.real / TWO_PI, i.imag / TWO_PI],
+                   "relative_error": float(e), "relative_error_linear_contact": float(lin[k])}
+            if coupling is not None:
+                d = self.discrete[k]
+                row.update({"cosim_discrete_hz": [d.real / TWO_PI, d.imag / TWO_PI],
+                            "coupling_error": float(coupling[k]),
+                            "identification_error": float(self.identification_errors()[k])})
+            poles.append(row)
+        out = {"s0": self.slip, "speed_kmh": ms_to_kmh(self.speed), "runner": self.runner,
+               "runaway": self.runaway, "peak_slip_deviation": self.peak_slip_deviation,
+               "final_slip_deviation": self.final_slip_deviation,
+               "twist_decay": self.twist_decay,
+               "open_loop_runaway": self.open_loop_runaway, "poles": poles,
+               "max_relative_error": self.max_relative_error,
+               "max_relative_error_oscillatory": self.max_relative_error_oscillatory,
+               "max_relative_error_oscillatory_linear_contact": self._max(lin, self.oscillatory),
+               "max_relative_error_linear_contact": float(lin.max()),
+               "max_relative_error_real": self._max(self.relative_errors, real),
+               "max_relative_error_real_linear_contact": self._max(lin, real),
+               "passed": self.passed()}
+        if coupling is not None:
+            out["max_coupling_error"] = float(coupling.max())
+            out["max_identification_error"] = float(max(self.identification_errors().max(),
+                                                        self.identification_errors(True).max()))
+        return out
 
 
 def _envelope_ratio(x: np.ndarray, tail: float = 0.1) -> float:
@@ -324,7 +321,8 @@ def verify_cosimulation(wheelset_fmu, drive_fmu, model, slip: float, speed: floa
                         drive: DriveParameters = DriveParameters(),
                         runner: Callable[[CosimSetup], CosimRecord] | None = None, *,
                         stop_time: float = 2.0, step: float = 1e-4, pulse: float = 2000.0,
-                        id_pulse: float = 0.2, id_step: float = 2.5e-5, open_loop: bool = True,
+                        id_pulse: float = 0.2, id_step: float = 1.25e-5,
+                        id_duration: float = 0.08, open_loop: bool = True,
                         preset: str = "full") -> CosimVerification:
     """Co-simulate the loop at (s0 [1], v [m/s]) and check it (module docstring).
 
@@ -342,39 +340,48 @@ def verify_cosimulation(wheelset_fmu, drive_fmu, model, slip: float, speed: floa
         The run-away/decay run [s] and its communication step [s].
     pulse, id_pulse : float
         Motor-torque pulses over 5 ms [N·m]: the 2 s run (a peak slip deviation of some
-        1e-3) and the identification runs (some 3e-7).  The quadratic term of μ(s) still
-        shows at 7e-6 (5 N·m): the fast real pole (−57 Hz at 40 km/h), weak in the outputs,
-        came out 0.1–76 % off depending on the ERA order; at 0.2 N·m every order tried gives
-        < 0.6 %.
+        1e-3) and the identification runs (some 3e-7).  With the nonlinear contact the
+        identification runs the pulse with both signs and identifies the odd part, in which
+        the quadratic term of μ(s) cancels (:func:`~wheelset_model.analysis.cosim_poles.
+        identify_poles`; with one sign it moves the −40.6 Hz real pole at s0 = 0.014,
+        40 km/h by 5 % of the co-simulation's own pole, with both by 2e-4).
     id_step : float
         Communication step of the identification runs [s].  The explicit coupling (the
-        wheelset holds the drive torque over a step) shifts the poles in proportion to the
-        step: 1.3 % at 1e-4 s, 0.31 % at 2.5e-5 s for the torsion mode at 40 km/h.
+        wheelset holds the drive torque over a step, which comes one step late) shifts the
+        poles in proportion to the step (:attr:`CosimVerification.coupling_errors`): the
+        fast real pole of the lead and filters (−116 Hz at s0 = 0.0168, 148.2 km/h) by
+        0.96 % at 2.5e-5 s, 0.48 % at 1.25e-5 s.
+    id_duration : float
+        The free response ERA works on, from the end of the pulse [s].
     open_loop : bool
         Also run the same pulse with the controller off (expected to run away on the
         falling branch; reported, not checked).
     """
     runner = runner or default_runner()
-    r = model.radius[0]
+    r, pulse_time = model.radius[0], 5e-3
 
     def run(ctrl, amp, t_end, h, contact="nonlinear"):
         return runner(loop_setup(wheelset_fmu, drive_fmu, slip, speed, ctrl, drive, r,
                                  preset=preset, contact_model=contact, pulse=amp,
-                                 stop_time=t_end, step=h))
+                                 pulse_time=pulse_time, stop_time=t_end, step=h))
 
     long = run(controller, pulse, stop_time, step)
     dev = long["wheelset.slip_left"] - slip
     twist = long["wheelset.wheel_twist"]
-    cl = closed_loop_statespace(model.to_statespace(slip, speed), controller, drive, speed, r)
-    pred = excited_poles(cl)
-    ident, errs = compare_poles(pred, identify_poles(run(controller, id_pulse, 0.2, id_step),
-                                                     slip, t_from=0.006))
+    wheelset = model.to_statespace(slip, speed)
+    pred = excited_poles(closed_loop_statespace(wheelset, controller, drive, speed, r))
+    discrete, _ = compare_poles(pred, discrete_poles(
+        cosim_discrete_model(wheelset, controller, drive, speed, r, id_step)[0], id_step))
+    t_id = pulse_time + id_duration + 2 * id_step
+    ident, errs = compare_poles(pred, identify_poles(
+        run(controller, id_pulse, t_id, id_step), slip, pulse_time, id_duration,
+        minus=run(controller, -id_pulse, t_id, id_step)))
     ident_lin, errs_lin = compare_poles(pred, identify_poles(
-        run(controller, id_pulse, 0.2, id_step, "linear"), slip, t_from=0.006))
+        run(controller, id_pulse, t_id, id_step, "linear"), slip, pulse_time, id_duration))
     res = CosimVerification(slip, speed, getattr(runner, "name", type(runner).__name__),
                             long.error, float(np.abs(dev[-max(1, len(dev) // 10):]).max()),
                             float(np.abs(dev).max()), _envelope_ratio(twist[long.time > 0.02]),
-                            pred, ident, errs, ident_lin, errs_lin)
+                            pred, ident, errs, ident_lin, errs_lin, discrete=discrete)
     if open_loop:
         res.open_loop_runaway = run(None, pulse, min(stop_time, 0.5), step).error
     return res
