@@ -59,7 +59,7 @@ def test_cosimulation_verifies_the_design(wheelset_fmu, drive_fmu, design, s0, k
     assert ctrl is not None  # both points are beyond the adhesion peak
     runner = CountingRunner()
     res = verify_cosimulation(wheelset_fmu, drive_fmu, model, s0, v, ctrl, runner=runner)
-    assert runner.runs == 4  # 2 s run, two identification runs, open-loop run
+    assert runner.runs == 5  # 2 s run, three identification runs (±, linear), open loop
     assert res.runaway is None  # 2 s, nonlinear contact, no fmi2Error (|s| < 1)
     assert res.peak_slip_deviation > 1e-3  # the pulse was felt ...
     assert res.final_slip_deviation < 1e-3 * res.peak_slip_deviation  # ... and died out
@@ -67,12 +67,18 @@ def test_cosimulation_verifies_the_design(wheelset_fmu, drive_fmu, design, s0, k
     assert res.open_loop_runaway is not None  # without the controller the slip runs away
     freqs = np.abs(res.predicted.imag) / (2 * np.pi)
     assert np.any((freqs > 70) & (freqs < 90))  # the axle torsion is among the compared
-    # the oscillatory closed-loop poles (drive line, coupling, bending, notch/torsion, axle
-    # torsion) within 1 % on both contact models; the real poles of this design are not
-    # identifiable to 1 % from these records (docs/control.md), so they are only reported
-    osc = res.oscillatory
-    assert osc.sum() >= 4 and np.all(res.relative_errors[osc] < 0.01), res.to_dict()
-    assert np.all(res.relative_errors_linear[osc] < 0.01)
+    assert res.oscillatory.sum() >= 4 and (~res.oscillatory).sum() >= 1  # real poles too
+    # every compared pole (complex and real) within 1 % on both contact models
+    assert np.all(res.relative_errors < 0.01), res.to_dict()
+    assert np.all(res.relative_errors_linear < 0.01), res.to_dict()
+    assert res.passed()
+    # the identification returns the co-simulation's own discrete poles (measured: <= 4e-5
+    # of |λ| at these points, 4e-4 at the default design's 40 km/h point) ...
+    assert res.identification_errors().max() < 1e-3
+    assert res.identification_errors(linear=True).max() < 1e-3
+    # ... and what is left is the explicit coupling's shift, which halves with the step
+    # (measured 0.48 % at 1.25e-5 s for the -116 Hz real pole at s0 = 0.03, 10 km/h)
+    assert np.allclose(res.relative_errors, res.coupling_errors, rtol=0.1, atol=1e-4)
     assert len(res.to_dict()["poles"]) == len(res.predicted)
 
 

@@ -31,10 +31,12 @@ ORDER_FLOOR = 1e-11
 def excited_poles(cl, fmax_hz: float = 150.0, rtol: float = 1e-2) -> np.ndarray:
     """Poles of ``cl`` (Im ≥ 0, 0 < |λ| < 2π·fmax) whose modal residue from the input to the
     outputs (each scaled to unit norm) exceeds ``rtol`` of the largest: the modes a pulse
-    shows in the outputs.  1 %: below it ERA on the 0.08 s records does not find a pole to
-    1 % (the full model's overdamped 1st vertical bending, which the normal-load coupling
-    shows in the slip with 1.3e-3 of the largest residue at s0 = 0.014, 40 km/h, came out
-    8.5 % off; the weakest pole kept there has 3e-2)."""
+    shows in the outputs.  The defaults select the modes the drive torque reaches in the
+    band of the torsion and slip loops; they are not set by what the identification can
+    find: at the co-simulated points of ``docs/control.md``, ``rtol`` = 1e-4 and 400 Hz
+    (13–14 poles, among them the overdamped 1st vertical bending, −11.7 Hz at 40 km/h with
+    residue 1.3e-3, and modes up to 373 Hz) all agree within 0.5 % too (identification
+    error ≤ 3e-3 of |λ|)."""
     A, B, C = np.asarray(cl.A), np.asarray(cl.B), np.asarray(cl.C)
     lam, V = np.linalg.eig(A)
     W = np.linalg.inv(V)
@@ -48,27 +50,29 @@ def excited_poles(cl, fmax_hz: float = 150.0, rtol: float = 1e-2) -> np.ndarray:
 
 def _drive_with_controller(controller, drive, speed, radius):
     """``(A, B, C, D)`` of drive + controller, inputs ``[Δs, w_L, torque_disturbance]``,
-    output the coupling torque; states ``[ω_m, θ]`` then the controller's."""
+    output the coupling torque; states ``[ω_m, θ]`` then the controller's (none for
+    ``controller`` None: motor torque 0)."""
     import warnings
 
     import control
 
     from wheelset_model.analysis.drive_loop import drive_statespace
 
-    systems = [drive_statespace(drive, speed, radius)]
-    conn = []
-    if controller is not None:
-        systems.append(controller.statespace(speed, radius))
-        conn = [["drive.motor_torque", "controller.motor_torque"]]
-    inputs = [["drive.slip_deviation"] + (["controller.slip_deviation"] if controller else []),
-              ["controller.wheel_longitudinal_left"] if controller else [],
-              ["drive.torque_disturbance"]]
+    dr = drive_statespace(drive, speed, radius)
+    if controller is None:
+        B = np.asarray(dr.B, float)
+        return (np.asarray(dr.A, float), np.column_stack([B[:, 0], 0 * B[:, 0], B[:, 2]]),
+                np.asarray(dr.C, float), np.asarray(dr.D, float)[:, [0, 1, 2]] * [1, 0, 1])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        sys_ = control.interconnect(systems, connections=conn, inplist=inputs,
-                                    outlist=["drive.torque"],
-                                    inputs=["slip_deviation", "wheel_longitudinal_left",
-                                            "torque_disturbance"], outputs=["torque"])
+        sys_ = control.interconnect(
+            [dr, controller.statespace(speed, radius)],
+            connections=[["drive.motor_torque", "controller.motor_torque"]],
+            inplist=[["drive.slip_deviation", "controller.slip_deviation"],
+                     ["controller.wheel_longitudinal_left"], ["drive.torque_disturbance"]],
+            outlist=["drive.torque"],
+            inputs=["slip_deviation", "wheel_longitudinal_left", "torque_disturbance"],
+            outputs=["torque"])
     return tuple(np.asarray(m, float) for m in (sys_.A, sys_.B, sys_.C, sys_.D))
 
 
