@@ -18,7 +18,8 @@ import math
 
 import numpy as np
 
-from wheelset_model.analysis.drive_loop import TWO_PI, ZERO_POLE, AntiSlipController, DriveParameters
+from wheelset_model.analysis.drive_loop import (TWO_PI, ZERO_POLE, AntiSlipController,
+                                               DriveParameters)
 from wheelset_model.rail.linear_model import discretise
 
 #: Largest RK4 substep of the drive FMU (``examples/antislip_drive``) [s].
