@@ -16,3 +16,19 @@ def test_control_section_writes_figure_table_and_design(tmp_path):
     # on the falling branch (s0 = 0.014) the slip pole is unstable: positive real part
     assert all(float(r.split("|")[-2]) > 0 for r in rows if r.startswith("| 0.014"))
     assert "requirements met on the whole grid: True" in text
+
+
+def test_drive_slave_found_in_the_tree_or_the_working_folder(tmp_path, monkeypatch):
+    """The report's co-simulation finds the controller slave beside the package (source tree)
+    and, for an installed package, in the folder the report runs in."""
+    import wheelset_model.report.document as doc
+
+    tree = doc.drive_slave(tmp_path)
+    assert tree is not None and tree.name == "antislip_drive.py" and tree.is_file()
+    installed = tmp_path / "site" / "wheelset_model" / "report" / "document.py"
+    monkeypatch.setattr(doc, "__file__", str(installed))
+    assert doc.drive_slave(tmp_path) is None  # neither beside the package nor in tmp_path
+    clone = tmp_path / "clone"
+    (clone / "examples" / "antislip_drive").mkdir(parents=True)
+    (clone / "examples" / "antislip_drive" / "antislip_drive.py").write_text("# slave\n")
+    assert doc.drive_slave(clone) == clone / "examples" / "antislip_drive" / "antislip_drive.py"

@@ -323,15 +323,28 @@ def control_section(out: Path, model_file=None, quick: bool = False, fmu: bool =
     return md
 
 
+def drive_slave(cwd: Path | None = None) -> Path | None:
+    """The controller FMU's slave source, ``examples/antislip_drive/antislip_drive.py``: beside
+    the package in a source tree, else in the working folder (the package installed from the
+    clone the report runs in); None when neither has it."""
+    rel = Path("examples") / "antislip_drive" / "antislip_drive.py"
+    for root in (Path(__file__).resolve().parents[2], cwd or Path.cwd()):
+        if (root / rel).is_file():
+            return root / rel
+    return None
+
+
 def _control_cosim(out: Path, model, design, js: dict, step) -> list[str]:
     """Co-simulation rows of :func:`control_section` (needs the example slave)."""
     from wheelset_model.analysis.cosim_check import verify_cosimulation
     from wheelset_model.fmu import build_fmu, slave_source
 
-    slave = Path(__file__).resolve().parents[1] / "examples" / "antislip_drive" / "antislip_drive.py"
-    if not slave.exists():
-        return ["The co-simulation check needs `examples/antislip_drive` (a source checkout).", ""]
-    step("control: co-simulation")
+    slave = drive_slave()
+    if slave is None:
+        return ["The co-simulation check needs `examples/antislip_drive` (run the report from a "
+                "source checkout).", ""]
+    step("control: co-simulation (the run without control must end in a slip run-away, "
+         "which the co-simulation engine logs as an error)")
     ws = out / "WheelsetRail.fmu"
     ws = ws if ws.exists() else build_fmu(slave_source(), out)
     drive = build_fmu(slave, out / "antislip_drive", project_files=[])
