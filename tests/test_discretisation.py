@@ -154,13 +154,14 @@ def test_stable_identical_across_the_stability_boundary(models):
     _assert_agree(names, exact, fast)
 
 
-def test_nonlinear_contact_fast_agrees_with_exact(models):
+@pytest.mark.parametrize("preset", ["paper", "full"])
+def test_nonlinear_contact_fast_agrees_with_exact(models, preset):
     def speed_and_torque(k):
         return 0.009, 11.11 + 1e-4 * (k % 500), 10.0 + 50.0 * ((k % 20) - 10)
 
-    names, exact, _ = _run(models["paper"], "exact", speed_and_torque, 150,
+    names, exact, _ = _run(models[preset], "exact", speed_and_torque, 150,
                            contact_model="nonlinear")
-    _, fast, sim = _run(models["paper"], "fast", speed_and_torque, 150,
+    _, fast, sim = _run(models[preset], "fast", speed_and_torque, 150,
                         contact_model="nonlinear")
     _assert_agree(names, exact, fast)
     assert sum(f.boxes_built for f in sim._nonlinear._families.values()) >= 1
