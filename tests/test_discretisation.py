@@ -167,30 +167,72 @@ def test_nonlinear_contact_fast_agrees_with_exact(models, preset):
     assert sum(f.boxes_built for f in sim._nonlinear._families.values()) >= 1
 
 
+def _schedule_run(model, schedule, s0, v):
+    """A nonlinear-contact run of (h, s0, v, torque) steps: outputs and state at each step."""
+    sim = CoSimulation(model, s0, v, contact_model="nonlinear", discretisation="fast")
+    rows = []
+    for h, s, vv, tq in schedule:
+        sim.set_inputs(s0=s, v=vv, torque_excitation=tq, vertical_force_left=100.0)
+        sim.step(h)
+        out = sim.outputs().complete()
+        rows.append([float(out[n]) for n in sorted(out)] + sim.state.x.tolist())
+    return np.array(rows)
+
+
+def _threshold_slip(model, v, h):
+    """The s0 at speed v where the substep rule of a step h changes from 10 to 20 substeps."""
+    from wheelset_model.stepping import etd_kernels
+
+    ig = CoSimulation(model, 0.009, v, contact_model="nonlinear")._nonlinear
+    n = ig._min_substeps(h)
+
+    def need(s):
+        nom = ig.operating(s, v, 0.0)
+        law = ig._law(nom)
+        return ig._rate(nom, h) * abs(etd_kernels.adhesion_slope(s, *law[4:8]))
+
+    lo, hi = 0.009, 0.005  # need(lo) <= n < need(hi)
+    assert need(lo) <= n < need(hi)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if need(mid) <= n else (lo, mid)
+    return lo
+
+
 def test_kept_kernel_arguments_give_the_same_bits(models, monkeypatch):
     """The per-step path of the nonlinear integrator (the kernel's arguments kept from the
-    last step) against the general path on the same run: identical outputs and states, and
-    the per-step path did take most steps (v and the torque move at every step, s0 once)."""
+    last step) against the general path on the same runs: identical outputs and states, and
+    the per-step path did take most steps.  Runs: v and the torque at every step and s0 once;
+    nine other step sizes in between (the family of the first is dropped from the cache); s0
+    dithered across the substep rule's threshold (10 and 20 substeps in turn, the second
+    family's box built on the way)."""
     from wheelset_model.stepping.nonlinear_integrator import NonlinearIntegrator
 
-    def inputs(k):
-        return (0.009 if k < 200 else 0.0091), 11.11 + 1e-4 * (k % 500), 10.0 + 50.0 * (k % 7)
-
+    model = models["full"]
+    ramp = [(1e-3, 0.009 if k < 200 else 0.0091, 11.11 + 1e-4 * k, 10.0 + 50.0 * (k % 7))
+            for k in range(300)]
+    sizes = [(1e-3 * (1 + 0.01 * (k - 19) * (19 < k < 29)), 0.009, 11.11 + 1e-4 * (k % 50),
+              10.0 + 50.0 * (k % 7)) for k in range(49)]
+    s_thr, v_thr = _threshold_slip(model, 4.6, 1e-3), 4.6
+    dither = ([(1e-3, s_thr + 2e-6 + 1e-7 * (k % 3), v_thr + 1e-5 * k, 0.0) for k in range(40)]
+              + [(1e-3, s_thr + (2e-6 if c == "a" else -2e-6), v_thr + 1e-5 * (40 + j), 0.0)
+                 for j, c in enumerate("babababbaa" * 3)])
     general = NonlinearIntegrator._advance_hot
-    taken = []
+    for schedule, s0, v, share in ((ramp, 0.009, 11.11, 0.8), (sizes, 0.009, 11.11, 0.6),
+                                   (dither, s_thr + 2e-6, v_thr, 0.5)):
+        taken = []
 
-    def counting(self, *args):
-        x = general(self, *args)
-        taken.append(x is not None)
-        return x
+        def counting(self, *args):
+            x = general(self, *args)
+            taken.append(x is not None)
+            return x
 
-    monkeypatch.setattr(NonlinearIntegrator, "_advance_hot", counting)
-    names, kept, sim_kept = _run(models["full"], "fast", inputs, 300, contact_model="nonlinear")
-    monkeypatch.setattr(NonlinearIntegrator, "_advance_hot", lambda self, *args: None)
-    _, every, sim_every = _run(models["full"], "fast", inputs, 300, contact_model="nonlinear")
-    assert sum(taken) > 250
-    np.testing.assert_array_equal(kept, every)
-    np.testing.assert_array_equal(sim_kept.state.x, sim_every.state.x)
+        monkeypatch.setattr(NonlinearIntegrator, "_advance_hot", counting)
+        kept = _schedule_run(model, schedule, s0, v)
+        monkeypatch.setattr(NonlinearIntegrator, "_advance_hot", lambda self, *args: None)
+        every = _schedule_run(model, schedule, s0, v)
+        assert sum(taken) > share * len(schedule)
+        np.testing.assert_array_equal(kept, every)
 
 
 def test_discretisation_value_is_checked(models):

@@ -307,12 +307,15 @@ class NonlinearIntegrator:
         lb, hh, fam, box, n, hs, law, loads, m, nmin, rate_h, out, nbasis, ny, before, after = (
             self._hot)
         # the conditions under which the general path would make these same arguments:
-        # BoxStep.output_parts (basis not known yet), the range check of _step_model and
-        # MatrixFamily.box_at (the box in use contains the point, not an exact point)
-        if not (h == hh and A == 0.0 and type(outputs) is BoxStep and outputs.lb is lb
-                and outputs._basis is None and abs(s0) < 1.0 and MIN_SPEED <= v < math.inf
-                and box.contains(s0, v) and fam._boxes[0][0] is box
-                and (s0, v) not in fam._points):
+        # it would try this substep count first and find this family (not dropped from the
+        # cache meanwhile), BoxStep.output_parts (basis not known yet), the range check of
+        # _step_model and MatrixFamily.box_at (the box in use contains the point, not an
+        # exact point)
+        if not (h == hh and A == 0.0 and self._counts.get(h) == n
+                and self._families.get((A, hs)) is fam and type(outputs) is BoxStep
+                and outputs.lb is lb and outputs._basis is None and abs(s0) < 1.0
+                and MIN_SPEED <= v < math.inf and box.contains(s0, v)
+                and fam._boxes[0][0] is box and (s0, v) not in fam._points):
             return None
         ref, light = self._reference, self._light
         mu0 = _mu(s0, v, ref.law)
