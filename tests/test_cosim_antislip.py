@@ -41,6 +41,7 @@ class CountingRunner:
     """A master that delegates to libcosim and counts its runs: the runner is pluggable."""
 
     name = "counting-libcosim"
+    late_feedthrough = True  # libcosim's exchange: the discrete model applies
 
     def __init__(self):
         self.runs = 0

@@ -71,7 +71,9 @@ class CosimRecord:
 
 
 class Runner(Protocol):
-    """A co-simulation master."""
+    """A co-simulation master.  A master that hands each output to its input after the step
+    (libcosim's fixed-step exchange) says so with ``late_feedthrough = True``: then the
+    co-simulation's own discrete poles are compared too (:class:`CosimVerification`)."""
 
     def __call__(self, setup: CosimSetup) -> CosimRecord: ...
 
@@ -83,6 +85,8 @@ class FmpyRunner:
     stimuli, record, then every FMU steps over h."""
 
     name = "fmpy"
+    #: the drive torque reaches the wheelset computed from the same step's slip (Gauss–Seidel)
+    late_feedthrough = False
 
     def __init__(self, work_dir=None):
         self.work_dir = work_dir
@@ -136,6 +140,8 @@ class LibcosimRunner:
     Recorded values are those after each step, at t = h, 2h, ..."""
 
     name = "libcosim"
+    #: the drive torque reaches the wheelset computed from the previous step's slip
+    late_feedthrough = True
 
     def __call__(self, setup: CosimSetup) -> CosimRecord:
         from wheelset_model.analysis.cosim import System, run_libcosim_system
@@ -256,11 +262,16 @@ class CosimVerification:
 
     @property
     def coupling_errors(self) -> np.ndarray:
-        """|discrete − predicted|/|λ|: the pole shift of the explicit coupling."""
+        """|discrete − predicted|/|λ|: the pole shift of the explicit coupling (NaN when the
+        master's exchange has no discrete model here: ``late_feedthrough`` not set)."""
+        if self.discrete is None:
+            return np.full(len(self.predicted), np.nan)
         return np.abs(self.discrete - self.predicted) / np.abs(self.predicted)
 
     def identification_errors(self, linear: bool = False) -> np.ndarray:
-        """|identified − discrete|/|λ|: the error of the identification alone."""
+        """|identified − discrete|/|λ|: the identification's own error (NaN: as above)."""
+        if self.discrete is None:
+            return np.full(len(self.predicted), np.nan)
         ident = self.identified_linear if linear else self.identified
         return np.abs(ident - self.discrete) / np.abs(self.predicted)
 
@@ -298,7 +309,7 @@ class CosimVerification:
                "max_relative_error": self.max_relative_error,
                "max_relative_error_oscillatory": self.max_relative_error_oscillatory,
                "max_relative_error_oscillatory_linear_contact": self._max(lin, self.oscillatory),
-               "max_relative_error_linear_contact": float(lin.max()),
+               "max_relative_error_linear_contact": self._max(lin, np.ones(len(lin), bool)),
                "max_relative_error_real": self._max(self.relative_errors, real),
                "max_relative_error_real_linear_contact": self._max(lin, real),
                "passed": self.passed()}
@@ -370,8 +381,10 @@ def verify_cosimulation(wheelset_fmu, drive_fmu, model, slip: float, speed: floa
     twist = long["wheelset.wheel_twist"]
     wheelset = model.to_statespace(slip, speed)
     pred = excited_poles(closed_loop_statespace(wheelset, controller, drive, speed, r))
-    discrete, _ = compare_poles(pred, discrete_poles(
-        cosim_discrete_model(wheelset, controller, drive, speed, r, id_step)[0], id_step))
+    discrete = None  # the discrete model is that of libcosim's exchange (late_feedthrough)
+    if getattr(runner, "late_feedthrough", False):
+        discrete, _ = compare_poles(pred, discrete_poles(
+            cosim_discrete_model(wheelset, controller, drive, speed, r, id_step)[0], id_step))
     t_id = pulse_time + id_duration + 2 * id_step
     ident, errs = compare_poles(pred, identify_poles(
         run(controller, id_pulse, t_id, id_step), slip, pulse_time, id_duration,
