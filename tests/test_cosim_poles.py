@@ -68,3 +68,16 @@ def test_era_returns_the_discrete_poles_of_a_discrete_record(loop):
     ident, _ = compare_poles(discrete, identify_poles(rec, S0, 5e-3))
     assert np.all(np.abs(ident - discrete) < 1e-6 * np.abs(discrete))
     assert hankel_order(np.array([1.0, 1e-3, 1e-10, 1e-13, 1e-14])) == 6
+
+
+def test_a_stopped_identification_run_is_an_error():
+    """A record that ended early (an FMU refused a step) is not identified from."""
+    from wheelset_model.analysis.cosim_check import CosimRecord
+    from wheelset_model.analysis.cosim_poles import identify_poles
+    from wheelset_model.errors import WheelsetError
+
+    t = np.arange(50) * 1e-4
+    sig = {k: np.exp(-t) for k in ("wheelset.slip_left", "wheelset.wheel_twist", "drive.torque")}
+    rec = CosimRecord(t, sig, {"time": 0.0049, "message": "wheelset: slip run-away"})
+    with pytest.raises(WheelsetError, match="stopped at t = 0.0049 s: wheelset: slip run-away"):
+        identify_poles(rec, 0.0, 0.0, 0.004)

@@ -20,6 +20,7 @@ import numpy as np
 
 from wheelset_model.analysis.drive_loop import (TWO_PI, ZERO_POLE, AntiSlipController,
                                                DriveParameters)
+from wheelset_model.errors import WheelsetError
 from wheelset_model.rail.linear_model import discretise
 
 #: Largest RK4 substep of the drive FMU (``examples/antislip_drive``) [s].
@@ -157,6 +158,10 @@ def identify_poles(rec, slip: float, t_from: float, duration: float = 0.08,
     """
     import control
 
+    for r in (rec, minus):
+        if r is not None and r.error:  # a truncated record would give ERA too little
+            raise WheelsetError([f"identification run stopped at t = {r.error['time']:.6g} s: "
+                                 f"{r.error['message']}"], "co-simulation poles")
     t = rec.time
     decimate = max(1, int(round(sample / (t[1] - t[0]))))
     sel = np.nonzero((t >= t_from - 1e-12) & (t <= t_from + duration + 1e-12))[0][::decimate]
