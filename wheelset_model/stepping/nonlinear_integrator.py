@@ -68,6 +68,14 @@ _NO_OUTPUT = (np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, 0)), np.zeros(0, 
               np.zeros(4), 0, 0, np.zeros(0), np.zeros((0, 0)))
 
 
+def _box_arguments(box, scratch, Gt, O) -> tuple:
+    """The leading arguments of :func:`~wheelset_model.stepping.etd_kernels.
+    advance_interpolated` for a substep-map box (its buffers ``Gt``, ``scratch`` and the
+    observation rows ``O``)."""
+    return (box.support_coef, box.support, box.support_lengths, box.kept_flat, box.geometry,
+            box.degree[0], box.degree[1], scratch, Gt, O)
+
+
 def _runaway(sl: float, sr: float, t: float):
     what = ("a wheel turns backwards (s <= -1)" if min(sl, sr) <= -1.0 else
             "the wheel spins up (s >= 1)" if max(sl, sr) >= 1.0 else
@@ -141,18 +149,25 @@ class NonlinearIntegrator:
                 return self.operating(s0, v, A)
             if not (abs(s0) < 1.0 and MIN_SPEED <= v < math.inf):  # NaN too
                 OperatingPoint(s0, v).check()  # raises, naming the field and the range
-            mu0 = _mu(s0, v, ref.law)
             if light is None:  # a shallow copy of the reference with s0, v, μ0 replaced
                 light = object.__new__(NonlinearOperatingModel)
-                light.__dict__.update(ref.__dict__, slip=float(s0), speed=float(v), mu0=mu0,
-                                      b11=math.nan)
+                light.__dict__.update(ref.__dict__, slip=float(s0), speed=float(v),
+                                      mu0=_mu(s0, v, ref.law), b11=math.nan)
                 self._light, self._light_law = light, law_vector(light)
-            else:  # this runs at every step while v moves: the private copy is updated
-                light.__dict__.update(slip=float(s0), speed=float(v), mu0=mu0)
-                law = self._light_law
-                law[0], law[1], law[3] = s0, v, mu0
-                law[7] = ref.law.b * (v * KMH_PER_MS)
+            else:  # this runs at every step while v moves
+                self._move_light(s0, v)
         return light
+
+    def _move_light(self, s0, v) -> float:
+        """Put the private copy of the reference model and its law vector at (s0, v) (in
+        place: this runs at every step while v moves); returns μ0."""
+        law, ref = self._light_law, self._reference.law
+        mu0 = _mu(s0, v, ref)
+        d = self._light.__dict__
+        d["slip"], d["speed"], d["mu0"] = float(s0), float(v), mu0
+        law[0], law[1], law[3] = s0, v, mu0
+        law[7] = ref.b * (v * KMH_PER_MS)
+        return mu0
 
     def _row_weights(self, Gt):
         """Energy weights of the state rows of a stacked map ``G`` (given transposed); the
@@ -258,10 +273,9 @@ class NonlinearIntegrator:
                 if hit is not None:  # map formed and output basis computed by the kernel
                     box, Gt, scratch = hit
                     status, sl, sr, tf = kernels.advance_interpolated(
-                        box.support_coef, box.support, box.support_lengths, box.kept_flat, box.geometry,
-                        box.degree[0], box.degree[1], scratch, Gt, O, x, u, n, h / n, t, law,
-                        loads, out, nmin, rate, C0, U, V, index, geo, ns, nv, basis, yout, s0,
-                        v, pcoef)
+                        *_box_arguments(box, scratch, Gt, O), x, u, n, h / n, t, law, loads,
+                        out, nmin, rate, C0, U, V, index, geo, ns, nv, basis, yout, s0, v,
+                        pcoef)
                 else:
                     if ns:
                         kernels.box_basis(geo, ns, nv, s0, v, basis)
@@ -290,11 +304,14 @@ class NonlinearIntegrator:
                 record(t + (k + 1) * h / n, x)
         if ns:
             outputs.set_basis(basis, float(out[m + 2]))
+        return self._finish(out, m, yout, (s0, v, A), nom.normal_load * nom.mu0)
+
+    def _finish(self, out, m, yout, point, base) -> np.ndarray:
+        """The new state from the kernel's ``out``; outputs and the wheel forces at the new
+        state (computed by the kernel from the state itself; ``base`` = N0·μ0) kept."""
         x = out[:m].copy()
         self.last_output = yout
-        # the wheel forces at the new state (computed by the kernel from the state itself)
-        self._forces = (x, (s0, v, A), nom.normal_load * nom.mu0, float(out[m]),
-                        float(out[m + 1]))
+        self._forces = (x, point, base, float(out[m]), float(out[m + 1]))
         return x
 
     def _advance_hot(self, x, u, s0, v, A, h, t, outputs):
@@ -317,12 +334,7 @@ class NonlinearIntegrator:
                 and MIN_SPEED <= v < math.inf and box.contains(s0, v)
                 and fam._boxes[0][0] is box and (s0, v) not in fam._points):
             return None
-        ref, light = self._reference, self._light
-        mu0 = _mu(s0, v, ref.law)
-        d = light.__dict__
-        d["slip"], d["speed"], d["mu0"] = float(s0), float(v), mu0
-        law[0], law[1], law[3] = s0, v, mu0
-        law[7] = ref.law.b * (v * KMH_PER_MS)
+        mu0 = self._move_light(s0, v)
         rate = rate_h / (v * MAX_CONTACT_RATE_STEP) if rate_h else 0.0
         fam._last = (s0, v)
         basis, yout = np.empty(nbasis), np.empty(ny)
@@ -334,17 +346,12 @@ class NonlinearIntegrator:
             return None
         self._check(status, sl, sr, tf, t + h)
         outputs.set_basis(basis, float(out[m + 2]))
-        x = out[:m].copy()
-        self.last_output = yout
-        self._forces = (x, (s0, v, A), light.normal_load * mu0, float(out[m]),
-                        float(out[m + 1]))
-        return x
+        return self._finish(out, m, yout, (s0, v, A), self._light.normal_load * mu0)
 
     def _keep_hot(self, lb, h, fam, box, Gt, scratch, n, O, law, loads, m, nmin, nom):
         """Keep the kernel's arguments of this step for :meth:`_advance_hot`."""
         ns, nv = lb.box.degree
-        before = (box.support_coef, box.support, box.support_lengths, box.kept_flat, box.geometry, box.degree[0],
-                  box.degree[1], scratch, Gt, O)
+        before = _box_arguments(box, scratch, Gt, O)
         after = (lb._O0, lb._OU, lb._OV, lb._O_index, lb.box.geometry, ns, nv)
         rate_h = h * nom.normal_load * self._coupling(nom) if nom.active else 0.0
         self._hot = (lb, h, fam, box, n, h / n, law, loads, m, nmin, rate_h, np.empty(m + 3),
