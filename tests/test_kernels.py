@@ -141,8 +141,9 @@ def test_chebyshev_basis_and_interpolant():
         assert np.abs(out - ref.ravel()).max() <= 1e-14
     coef = rng.standard_normal((4, 6 * 7))
     kept = np.array([0, 3, 10, 20], np.int64)
-    G = np.empty((6, 7))
-    kernels.form_interpolant(coef, kept, out, G)
+    G = np.empty((6, 7))  # every entry varies: the whole matrix
+    kernels.form_on_support(coef, np.arange(42, dtype=np.int64), np.full(4, 42, np.int64),
+                            kept, out, G)
     assert np.allclose(G, (out[kept] @ coef).reshape(6, 7), rtol=0, atol=1e-14)
     support = np.array([5, 1, 30, 6, 41], np.int64)  # the others: the mean coefficient alone
     lengths = np.array([5, 5, 5, 2], np.int64)  # the last three need no 4th coefficient
@@ -152,8 +153,10 @@ def test_chebyshev_basis_and_interpolant():
     Gs = zeroed[0].reshape(6, 7).copy()
     kernels.form_on_support(np.ascontiguousarray(zeroed[:, support]), support, lengths, kept,
                             out, Gs)
-    kernels.form_interpolant(zeroed, kept, out, G)
-    np.testing.assert_array_equal(Gs, G)  # the same sum in the same order
+    dense = out[kept[0]] * zeroed[0]  # the dense sum, term by term in the order of k
+    for k in range(1, 4):
+        dense = dense + out[kept[k]] * zeroed[k]
+    np.testing.assert_array_equal(Gs, dense.reshape(6, 7))  # the same sum in the same order
     C0, U, V = rng.standard_normal((3, 8)), rng.standard_normal((3, 5)), rng.standard_normal((5, 8))
     index, z, y = np.array([1, 1, 4, 7, 9], np.int64), rng.standard_normal(8), np.empty(3)
     kernels.low_rank_apply(C0, U, V, index, out, z, y)

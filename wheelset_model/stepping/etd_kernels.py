@@ -216,9 +216,9 @@ def _outputs(C0, U, V, index, basis, out, m, u, yout):
 
 
 @JIT(cache=True)
-def advance_interpolated(coef, support, lengths, kept, geo, ns, nv, scratch, Gt, O, x, u, nsub, hs, t, law,
-                         loads, out, nmin, rate, C0, U, V, index, lgeo, lns, lnv, basis, yout,
-                         s0, v, pcoef):
+def advance_interpolated(coef, support, lengths, kept, geo, ns, nv, scratch, Gt, O, x, u, nsub,
+                         hs, t, law, loads, out, nmin, rate, C0, U, V, index, lgeo, lns, lnv,
+                         basis, yout, s0, v, pcoef):
     """:func:`advance_step` with the substep map interpolated at (s0, v) first — formed into
     ``Gt`` from the kept coefficients ``coef``/``kept`` of a box of geometry ``geo`` and
     ``ns``×``nv`` nodes (``scratch``: its basis), restricted to the entries ``support`` that

@@ -37,12 +37,10 @@ def warm_up() -> None:
     state_forces(O, x, law, True, np.zeros(4))
     substep_count(O, x, law, 1, 1.0)
     advance_step(Gt, O, x, u, 1, 1e-4, 0.0, law, True, out, 1, 0.0, C0, U, V, index, basis, yout)
-    support = np.arange(Gt.size, dtype=np.int64)
-    advance_interpolated(np.zeros((1, Gt.size)), support, np.ones(1, np.int64),
-                         np.zeros(1, np.int64), geo, 3, 3,
-                         np.zeros(9),
-                         Gt, O, x, u, 1, 1e-4, 0.0, law, True, out, 1, 0.0, C0, U, V, index,
-                         geo, 3, 3, basis, yout, 0.0, 0.0, np.zeros((9, 1)))
+    advance_interpolated(np.zeros((1, Gt.size)), np.arange(Gt.size, dtype=np.int64),
+                         np.full(1, Gt.size, np.int64), np.zeros(1, np.int64), geo, 3, 3,
+                         np.zeros(9), Gt, O, x, u, 1, 1e-4, 0.0, law, True, out, 1, 0.0, C0, U,
+                         V, index, geo, 3, 3, basis, yout, 0.0, 0.0, np.zeros((9, 1)))
     adhesion_slope(0.0, 0.005, 0.4, 0.1, 0.1)
 
 

@@ -1,6 +1,6 @@
 """Compiled kernels of the linear time stepping: zero-order-hold steps and outputs, exact and
 interpolated (low-rank Chebyshev factors), the Chebyshev basis of a box and the forming of an
-interpolated matrix.  Plain Python in Numba's subset (:mod:`wheelset_model.stepping.jit`);
+interpolated matrix on the entries that vary.  Plain Python in Numba's subset (:mod:`wheelset_model.stepping.jit`);
 interpreted with ``WHEELSET_NO_JIT=1``, the same source, which the tests compare."""
 
 from __future__ import annotations
@@ -46,28 +46,13 @@ def box_basis(geo, ns, nv, s, v, out):
 
 
 @JIT(cache=True)
-def form_interpolant(coef, kept, basis, out):
-    """``out`` (2-D, C order) = Σ_k basis[kept[k]]·coef[k] (reshaped): an interpolated
-    matrix from its kept Chebyshev coefficients."""
-    cols = out.shape[1]
-    w0 = basis[kept[0]]
-    for i in range(out.shape[0]):
-        for j in range(cols):
-            out[i, j] = w0 * coef[0, i * cols + j]
-    for k in range(1, coef.shape[0]):
-        wk = basis[kept[k]]
-        for i in range(out.shape[0]):
-            for j in range(cols):
-                out[i, j] += wk * coef[k, i * cols + j]
-
-
-@JIT(cache=True)
 def form_on_support(coef, support, lengths, kept, basis, out):
-    """:func:`form_interpolant` for the entries ``support`` of ``out`` (flattened) only,
-    ``coef`` the kept coefficients restricted to them, coefficient k reaching the first
-    ``lengths[k]`` of them (zero beyond); the other entries are left as they are (the caller
-    has set them to the mean coefficient: constant over the box).  The same sum in the same
-    order, so the same bits."""
+    """An interpolated matrix Σ_k basis[kept[k]]·coef_k from its kept Chebyshev coefficients,
+    formed into ``out`` (flattened) on the entries ``support`` only: ``coef`` are the kept
+    coefficients restricted to them, coefficient k reaching the first ``lengths[k]`` of them
+    (zero beyond); the other entries are left as they are (the caller has set them to the
+    mean coefficient: constant over the box).  The sum runs in the order of k, so a full
+    support (all entries, all lengths) forms every entry as the dense sum would."""
     flat = out.reshape(-1)
     n = support.shape[0]
     acc = np.empty(n)
@@ -117,13 +102,9 @@ def dense_step(Phi, Gam, x, u, xout):
 @JIT(cache=True, fastmath=REDUCTION)
 def dense_output(C, D, y0, x, u, yout):
     """yout = C x + D u + y0 (the outputs of a state)."""
-    for i in range(C.shape[0]):
-        acc = 0.0
-        for j in range(x.shape[0]):
-            acc += C[i, j] * x[j]
-        for j in range(u.shape[0]):
-            acc += D[i, j] * u[j]
-        yout[i] = acc + y0[i]
+    dense_step(C, D, x, u, yout)
+    for i in range(yout.shape[0]):
+        yout[i] += y0[i]
 
 
 @JIT(cache=True, fastmath=REDUCTION)
