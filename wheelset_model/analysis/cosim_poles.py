@@ -179,8 +179,7 @@ def identify_poles(rec, slip: float, t_from: float, duration: float = 0.08,
         _, S = control.era(Y[:, None, :], r=1, m=rows, n=cols, dt=dt)
         order = min(hankel_order(S), len(S))
     sysd, _ = control.era(Y[:, None, :], r=order, m=rows, n=cols, dt=dt)
-    z = np.linalg.eigvals(sysd.A)
-    return np.log(z[np.abs(z) > 1e-300].astype(complex)) / dt
+    return discrete_poles(np.asarray(sysd.A), dt)
 
 
 def compare_poles(predicted: np.ndarray, identified: np.ndarray):
