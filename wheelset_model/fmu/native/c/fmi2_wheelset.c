@@ -1,0 +1,209 @@
+/* FMI 2.0 co-simulation API of the native wheelset-rail FMU: a thin layer over wheelset_core.
+ * Variables and value references are those of the pythonfmu FMU (docs/fmu.md). */
+#include "fmi2Functions.h"
+#include "wheelset_core.h"
+#include "wheelset_data.h"
+#include "wheelset_fmi.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+void wsn_log(Instance *c, fmi2Status st, const char *fmt, ...)
+{
+    char msg[512];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    if (c->cb.logger && (st >= fmi2Warning || c->logging))
+        c->cb.logger(c->cb.componentEnvironment, c->name, st,
+                     st >= fmi2Error ? "logStatusError" : "logAll", "%s", msg);
+}
+
+static void *alloc_(Instance *c, size_t n)
+{
+    return c->cb.allocateMemory ? c->cb.allocateMemory(n, 1) : calloc(n, 1);
+}
+
+static void free_(const fmi2CallbackFunctions *cb, void *p)
+{
+    if (!p)
+        return;
+    if (cb->freeMemory)
+        cb->freeMemory(p);
+    else
+        free(p);
+}
+
+/* ---- start values and checks ---------------------------------------------------------------- */
+
+void wsn_start_values(Instance *c)
+{
+    c->in.time = 0.0;
+    c->in.s0 = WSN_START_S0;
+    c->in.v = WSN_START_V;
+    c->in.A = 0.0;
+    memset(c->in.u, 0, sizeof c->in.u);
+    c->in.rho = c->md->law.rho;
+    c->in.nonlinear = 0;
+    memset(c->x, 0, 2 * (size_t)c->md->m * sizeof(double));
+    memset(c->refused, 0, sizeof c->refused);
+    c->w.valid = 0;
+}
+
+/* The problem with a Real value (NULL when fine), naming the variable, value and range. */
+const char *wsn_real_problem(const wsn_model *md, fmi2ValueReference vr, double x, char *buf,
+                                size_t len)
+{
+    const char *name = vr < WSN_VARIABLE_COUNT ? WSN_VARIABLE_NAMES[vr] : "?";
+    if (!isfinite(x)) {
+        snprintf(buf, len, "%s = %.17g: must be a finite number", name, x);
+        return buf;
+    }
+    if (vr == VR_S0 && !(fabs(x) < 1.0))
+        snprintf(buf, len, "s0 = %.17g: must be |s0| < 1", x);
+    else if (vr == VR_V && !(x >= md->min_speed))
+        snprintf(buf, len, "v = %.17g m/s: must be >= %.6g m/s (1 km/h); creep damping f_ij/v "
+                 "is unbounded at standstill", x, md->min_speed);
+    else if (vr == VR_A && x < 0.0)
+        snprintf(buf, len, "A = %.17g: must be >= 0 (0: elastic shaft)", x);
+    else if (vr == VR_A && x > 0.0)
+        snprintf(buf, len, "A = %.17g: the native FMU models the elastic shaft only (A = 0); "
+                 "the Python FMU (wheelset build-fmu --runtime python) takes A > 0", x);
+    else if (vr == VR_RHO && !(x > 0.0))
+        snprintf(buf, len, "rho_ad = %.17g: must be > 0", x);
+    else
+        return NULL;
+    return buf;
+}
+
+int wsn_pending(const Instance *c)
+{
+    for (int i = 0; i < 4; i++)
+        if (c->refused[i][0])
+            return i;
+    return -1;
+}
+
+int wsn_ensure_model(Instance *c)
+{
+    wsn_work *w = &c->w;
+    if (!(w->valid && w->s0 == c->in.s0 && w->v == c->in.v && w->rho == c->in.rho))
+        wsn_prepare(c->md, w, c->in.s0, c->in.v, c->in.rho);
+    return 0;
+}
+
+/* ---- life cycle ---------------------------------------------------------------------------- */
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String guid,
+                              fmi2String resourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    (void)resourceLocation;
+    (void)visible;
+    if (!functions)
+        return NULL;
+    Instance probe;
+    memset(&probe, 0, sizeof probe);
+    probe.cb = *functions;
+    snprintf(probe.name, sizeof probe.name, "%s", instanceName ? instanceName : "");
+    if (fmuType != fmi2CoSimulation) {
+        wsn_log(&probe, fmi2Error, "fmi2Instantiate: this FMU supports co-simulation only");
+        return NULL;
+    }
+    if (!guid || strcmp(guid, WSN_GUID) != 0) {
+        wsn_log(&probe, fmi2Error, "fmi2Instantiate: GUID %s does not match this binary's %s",
+              guid ? guid : "(null)", WSN_GUID);
+        return NULL;
+    }
+    Instance *c = alloc_(&probe, sizeof *c);
+    if (!c)
+        return NULL;
+    *c = probe;
+    c->md = &WSN_MODEL;
+    c->logging = loggingOn;
+    size_t n = 2 * (size_t)c->md->m;
+    c->memory = alloc_(c, n * sizeof(double) + wsn_work_bytes(c->md));
+    if (!c->memory) {
+        free_(functions, c);
+        return NULL;
+    }
+    c->x = (double *)c->memory;
+    wsn_work_init(c->md, &c->w, c->x + n);
+    c->mode = MODE_INSTANTIATED;
+    wsn_start_values(c);
+    return c;
+}
+
+void fmi2FreeInstance(fmi2Component comp)
+{
+    Instance *c = comp;
+    if (!c)
+        return;
+    fmi2CallbackFunctions cb = c->cb;
+    free_(&cb, c->memory);
+    free_(&cb, c);
+}
+
+fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean on, size_t n, const fmi2String cat[])
+{
+    (void)n;
+    (void)cat;
+    ((Instance *)comp)->logging = on;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean tolDefined, fmi2Real tol,
+                               fmi2Real start, fmi2Boolean stopDefined, fmi2Real stop)
+{
+    (void)tolDefined;
+    (void)tol;
+    (void)stopDefined;
+    (void)stop;
+    Instance *c = comp;
+    if (!isfinite(start)) {
+        wsn_log(c, fmi2Error, "fmi2SetupExperiment: startTime = %g: must be finite", start);
+        return fmi2Error;
+    }
+    c->in.time = start;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component comp)
+{
+    ((Instance *)comp)->mode = MODE_INIT;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
+{
+    Instance *c = comp;
+    c->mode = MODE_STEP;
+    int p = wsn_pending(c);
+    if (p >= 0) {
+        wsn_log(c, fmi2Error, "initialisation failed: %s", c->refused[p]);
+        return fmi2Error;
+    }
+    wsn_ensure_model(c);
+    return fmi2OK;
+}
+
+fmi2Status fmi2Terminate(fmi2Component comp)
+{
+    ((Instance *)comp)->mode = MODE_TERMINATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component comp)
+{
+    Instance *c = comp;
+    wsn_start_values(c);
+    c->mode = MODE_INSTANTIATED;
+    return fmi2OK;
+}

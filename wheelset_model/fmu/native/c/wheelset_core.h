@@ -1,0 +1,67 @@
+/* The native wheelset-rail runtime: one small core (no global state, no allocation on the
+ * step path) under a thin FMI API layer.  Every model number comes from wheelset_data.c,
+ * generated from the Python library at build time. */
+#ifndef WHEELSET_CORE_H
+#define WHEELSET_CORE_H
+
+#include <stddef.h>
+
+#define WSN_INPUTS 3   /* torque_excitation, vertical_force_left, vertical_force_right */
+#define WSN_OUTPUTS 9  /* wheel_twist ... wheel_longitudinal_right (rail.linear_model.OUTPUTS) */
+
+/* Adhesion law of eqs 20-21 in SI: f = a exp(-b v |s|) + c, b per m/s of slip velocity. */
+typedef struct {
+    double a, b, c, rho;
+} wsn_law;
+
+/* The reduced model M q'' + B(p) q' + K(p) q = F u (docs/fmu.md, "The native FMU").
+ * Matrices row-major; m x m unless stated. */
+typedef struct {
+    int m;
+    const double *M, *Minv, *B0, *B_b11, *B_lat, *B_N, *B_G, *K0, *K_N, *K_spin;
+    const double *F;        /* m x WSN_INPUTS */
+    const double *C_fixed;  /* 5 x 2m: twist, vertical L/R, longitudinal L/R */
+    const double *C_kin;    /* 2 x 2m, times 1/v */
+    const double *C_creep;  /* 2 x 2m, times b11 */
+    const double *C_normal; /* 2 x 2m, times mu0 */
+    wsn_law law;
+    double normal_load;     /* N0 [N] */
+    double spin_per_speed;  /* omega0 / v [1/m] */
+    double min_speed;       /* lowest v [m/s] */
+    double max_substep;     /* [s] */
+    int order;              /* k of the restricted rational approximation */
+    double gamma;           /* its pole 1/gamma */
+    const double *numerator;/* order coefficients of P(z) */
+    double stability_tolerance;
+} wsn_model;
+
+/* Per-instance workspace, sized for the model once (wsn_work_size). */
+typedef struct {
+    double s0, v, rho;      /* operating point the matrices below belong to */
+    int valid;
+    double mu0, slope, b11;
+    double *B, *K;          /* m x m */
+    double *C;              /* WSN_OUTPUTS x 2m */
+    double y0[WSN_OUTPUTS];
+    double h_lu;            /* substep of the factorisation below (0: none) */
+    double *S;              /* m x m, LU of M + c B + c^2 K */
+    int *piv;
+    double *t1, *t2, *t3, *t4, *acc, *y; /* 2m each */
+    int poles_valid;
+    double max_real;
+    int stable;
+    double *A;              /* 2m x 2m for the eigenvalues */
+    double *wr, *wi;        /* 2m */
+} wsn_work;
+
+size_t wsn_work_bytes(const wsn_model *md);
+void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory);
+
+void wsn_adhesion(const wsn_law *law, double s, double v, double *mu, double *slope);
+void wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rho);
+int wsn_step(const wsn_model *md, wsn_work *w, double *x, const double *u, double h);
+void wsn_outputs(const wsn_model *md, const wsn_work *w, const double *x, double *y);
+int wsn_poles(const wsn_model *md, wsn_work *w);
+int wsn_eigenvalues(double *a, int n, double *wr, double *wi);
+
+#endif

@@ -1,0 +1,208 @@
+"""The native FMU's model data, taken out of :class:`~wheelset_model.rail.linear_model.LinearWheelsetModel`.
+
+Across operating points (s0 [1], v [m/s]) the reduced second-order system of eq 31,
+``M̄ η̈ + B(p) η̇ + K(p) η = F u``, changes only through a few scalars (``rail.statespace``):
+
+    B(p) = B_0 + b11·B_b11 + (1/v)·B_lat + μ0·B_N + ω0·B_G
+    K(p) = K_0 + μ0·K_N + ω0²·K_spin
+
+with ``b11 = N0·dμ/ds(s0, v)/v`` and ``μ0 = μ(s0, v)`` from the adhesion law (eqs 20, 21, 26,
+27), ``ω0 = v/r̄``; the lateral creep terms are Kalker's f_ij/v.  The pieces are found by
+evaluating the library's own :meth:`~wheelset_model.rail.statespace.AffineModel.system` with
+one coefficient switched on at a time, so the physics has one source;
+:func:`native_model` then rebuilds ``A(p)`` from them at several operating points and refuses
+to export when it differs from ``LinearWheelsetModel.at`` by more than round-off.
+
+The outputs ``y = C(p) x + y0(p)`` (``x = [η̇; η]``) split the same way: fixed rows (twist,
+displacements), the kinematic slip rows times 1/v, the creep rows times b11 and the
+normal-load rows times μ0 (eq 27 with the actual normal load, ``docs/nonlinear.md``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from wheelset_model.errors import WheelsetError
+from wheelset_model.rail.linear_model import LinearWheelsetModel
+from wheelset_model.rail.statespace import first_order
+from wheelset_model.rail.terms import OperatingPoint, contact_terms
+from wheelset_model.units import KMH_PER_MS
+
+#: Operating points at which the rebuilt A(p), B, C(p), y0(p) are checked (s0 [1], v [m/s]).
+CHECK_POINTS = ((0.009, 40.0 / KMH_PER_MS), (0.002, 5.0 / KMH_PER_MS), (-0.02, 120.0 / KMH_PER_MS),
+                (0.05, 300.0 / KMH_PER_MS))
+#: Largest relative difference accepted between the rebuilt and the library's matrices.
+CHECK_TOLERANCE = 1e-11
+
+
+@dataclass(frozen=True)
+class NativeModel:
+    """Everything the C runtime needs, SI.
+
+    Attributes
+    ----------
+    m : int
+        Reduced coordinates (state ``x = [η̇; η]`` has ``2m`` entries).
+    M : ndarray (m, m)
+        M̄ of eq 31 (constant) [kg].
+    B0, B_b11, B_lat, B_N, B_G : ndarray (m, m)
+        Pieces of B(p) (coefficients 1, b11 [N·s/m], 1/v [s/m], μ0 [1], ω0 [rad/s]).
+    K0, K_N, K_spin : ndarray (m, m)
+        Pieces of K(p) (coefficients 1, μ0, ω0²).
+    F : ndarray (m, 3)
+        Generalised forces of the inputs ``torque_excitation``, ``vertical_force_left/right``.
+    C_fixed : ndarray (5, 2m)
+        Rows of ``wheel_twist`` and the four wheel-centre displacements.
+    C_kin, C_creep, C_normal : ndarray (2, 2m)
+        Slip rows (times 1/v), creep-force rows (times b11), normal-load rows (times μ0).
+    law : dict
+        Adhesion law (eqs 20–21): ``a``, ``c`` [1], ``b`` per m/s of slip velocity [s/m],
+        ``rho`` [1] (the FMU parameter ``rho_ad``).
+    normal_load : float
+        N0 [N].
+    spin_per_speed : float
+        ω0/v = 1/r̄ [1/m].
+    constants : dict
+        The build-time parameters (FMU variable name -> value) fixed in this model.
+    """
+
+    m: int
+    M: np.ndarray
+    B0: np.ndarray
+    B_b11: np.ndarray
+    B_lat: np.ndarray
+    B_N: np.ndarray
+    B_G: np.ndarray
+    K0: np.ndarray
+    K_N: np.ndarray
+    K_spin: np.ndarray
+    F: np.ndarray
+    C_fixed: np.ndarray
+    C_kin: np.ndarray
+    C_creep: np.ndarray
+    C_normal: np.ndarray
+    law: dict
+    normal_load: float
+    spin_per_speed: float
+    constants: dict
+
+    # -- the model rebuilt from the pieces (what the C code computes) -----------------------
+
+    def coefficients(self, s0: float, v: float, rho: float | None = None) -> dict:
+        """μ0, dμ/ds [1], b11 [N·s/m], 1/v [s/m], ω0 [rad/s] at (s0 [1], v [m/s])."""
+        law = dict(self.law, rho=self.law["rho"] if rho is None else rho)
+        x = s0 / law["rho"]
+        e = math.exp(-law["b"] * v * abs(s0))
+        shape = math.atan(x) + x / (1.0 + x * x)
+        mu = 2.0 / math.pi * (law["a"] * e + law["c"]) * shape
+        df = -law["a"] * law["b"] * v * math.copysign(1.0, s0) * e if s0 else 0.0
+        slope = 2.0 / math.pi * (df * shape + (law["a"] * e + law["c"]) * 2.0
+                                 / (1.0 + x * x) ** 2 / law["rho"])
+        return {"mu0": mu, "slope": slope, "b11": self.normal_load * slope / v,
+                "inv_v": 1.0 / v, "omega0": self.spin_per_speed * v}
+
+    def system(self, s0: float, v: float):
+        """(M̄, B(p), K(p)) rebuilt from the pieces."""
+        c = self.coefficients(s0, v)
+        B = (self.B0 + c["b11"] * self.B_b11 + c["inv_v"] * self.B_lat + c["mu0"] * self.B_N
+             + c["omega0"] * self.B_G)
+        K = self.K0 + c["mu0"] * self.K_N + c["omega0"] ** 2 * self.K_spin
+        return self.M, B, K
+
+    def state_matrix(self, s0: float, v: float) -> np.ndarray:
+        return first_order(*self.system(s0, v))
+
+    def input_matrix(self) -> np.ndarray:
+        MF = np.linalg.solve(self.M, self.F)
+        return np.vstack([MF, np.zeros_like(MF)])
+
+    def output(self, s0: float, v: float):
+        """(C(p), y0(p)) in the order of ``rail.linear_model.OUTPUTS``."""
+        c = self.coefficients(s0, v)
+        kin = self.C_kin / v
+        force = c["b11"] * self.C_creep + c["mu0"] * self.C_normal
+        C = np.vstack([self.C_fixed[:1], kin, force, self.C_fixed[1:]])
+        F0 = c["mu0"] * self.normal_load
+        return C, np.array([0.0, s0, s0, F0, F0, 0.0, 0.0, 0.0, 0.0])
+
+
+def _pieces(lin: LinearWheelsetModel):
+    """The operating-point pieces of (M̄, B, K), from ``AffineModel.system``."""
+    params, red = lin.params, lin.reduced
+    terms = contact_terms(lin.matrices, params, OperatingPoint(0.0, 1.0), lin.constants)
+    zero = tuple(0.0 for _ in terms.b22)
+    base = replace(terms, mu0=0.0, slope=0.0, b11=0.0, b22=zero, b23=zero, b33=zero, omega0=0.0)
+    M, B0, K0 = red.system(base, params)
+
+    def diff(**change):
+        Mx, Bx, Kx = red.system(replace(base, **change), params)
+        if np.abs(Mx - M).max() > 0:
+            raise WheelsetError(["native export: the mass matrix depends on the operating point"],
+                                "native FMU")
+        return Bx - B0, Kx - K0
+
+    B_b11, _ = diff(b11=1.0)
+    B_lat, _ = diff(b22=terms.b22, b23=terms.b23, b33=terms.b33)  # f_ij/v at v = 1 m/s
+    B_N, K_N = diff(mu0=1.0)
+    B_G, K_spin = diff(omega0=1.0)  # B is linear, K quadratic in ω0 (eq 12)
+    return M, B0, B_b11, B_lat, B_N, B_G, K0, K_N, K_spin
+
+
+def _output_rows(lin: LinearWheelsetModel):
+    rows = lin._rows
+    terms = contact_terms(lin.matrices, lin.params, OperatingPoint(0.0, 1.0), lin.constants)
+    normal = (lin.normal_load_rows(terms) if lin.normal_load_coupled
+              else np.zeros((2, 2 * lin.m)))
+    return (np.vstack([rows["twist"], rows["disp"]]), np.vstack([rows["kinL"], rows["kinR"]]),
+            np.vstack([rows["creepL"], rows["creepR"]]), normal)
+
+
+def native_model(lin: LinearWheelsetModel, constants: dict | None = None) -> NativeModel:
+    """The native FMU's data for ``lin`` (elastic shaft), checked against ``lin.at``.
+
+    Raises
+    ------
+    WheelsetError
+        When the rebuilt model differs from the library's at any of :data:`CHECK_POINTS`
+        by more than :data:`CHECK_TOLERANCE` (relative), naming the matrix and the point.
+    """
+    M, B0, B_b11, B_lat, B_N, B_G, K0, K_N, K_spin = _pieces(lin)
+    if lin.params.longitudinal == "off":
+        B_b11 = np.zeros_like(B_b11)
+    C_fixed, C_kin, C_creep, C_normal = _output_rows(lin)
+    law = lin.params.adhesion
+    nm = NativeModel(
+        m=lin.m, M=M, B0=B0, B_b11=B_b11, B_lat=B_lat, B_N=B_N, B_G=B_G, K0=K0, K_N=K_N,
+        K_spin=K_spin, F=lin._Fu.copy(), C_fixed=C_fixed, C_kin=C_kin, C_creep=C_creep,
+        C_normal=C_normal,
+        law={"a": law.a, "b": law.b * KMH_PER_MS, "c": law.c, "rho": law.rho},
+        normal_load=float(lin.params.normal_load),
+        spin_per_speed=float(contact_terms(lin.matrices, lin.params, OperatingPoint(0.0, 1.0),
+                                           lin.constants).omega0),
+        constants=dict(constants or {}))
+    problems = check_native_model(nm, lin)
+    if problems:
+        raise WheelsetError(problems, "native FMU export")
+    return nm
+
+
+def check_native_model(nm: NativeModel, lin: LinearWheelsetModel) -> list[str]:
+    """Every difference beyond :data:`CHECK_TOLERANCE` between ``nm`` rebuilt and ``lin.at``."""
+    problems = []
+
+    def rel(a, b):
+        return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300))
+
+    for s0, v in CHECK_POINTS:
+        om = lin.at(s0, v)
+        C, y0 = nm.output(s0, v)
+        for name, mine, ref in (("A", nm.state_matrix(s0, v), om.A), ("B", nm.input_matrix(), om.B),
+                                ("C", C, om.C), ("y0", y0, om.y0)):
+            e = rel(mine, ref)
+            if not e <= CHECK_TOLERANCE:
+                problems.append(f"{name} at s0 = {s0:g}, v = {v:g} m/s differs by {e:.3g} "
+                                f"(relative; allowed {CHECK_TOLERANCE:g})")
+    return problems
