@@ -67,6 +67,9 @@ class NativeModel:
         ω0/v = 1/r̄ [1/m].
     constants : dict
         The build-time parameters (FMU variable name -> value) fixed in this model.
+    transform : ndarray (2m, 2m)
+        T with ``x_native = T x_library``: the native coordinates have M̄ = I (``q' = Lᵀ q``,
+        ``M̄ = L Lᵀ``), which saves a product with M̄⁻¹ in every stage of the step.
     """
 
     m: int
@@ -88,6 +91,7 @@ class NativeModel:
     normal_load: float
     spin_per_speed: float
     constants: dict
+    transform: np.ndarray
 
     # -- the model rebuilt from the pieces (what the C code computes) -----------------------
 
@@ -169,15 +173,20 @@ def native_model(lin: LinearWheelsetModel, constants: dict | None = None) -> Nat
         When the rebuilt model differs from the library's at any of :data:`CHECK_POINTS`
         by more than :data:`CHECK_TOLERANCE` (relative), naming the matrix and the point.
     """
-    M, B0, B_b11, B_lat, B_N, B_G, K0, K_N, K_spin = _pieces(lin)
+    M, *BK = _pieces(lin)
     if lin.params.longitudinal == "off":
-        B_b11 = np.zeros_like(B_b11)
-    C_fixed, C_kin, C_creep, C_normal = _output_rows(lin)
+        BK[1] = np.zeros_like(BK[1])
+    # coordinates with M̄ = I: q = L⁻ᵀ q', M̄ = L Lᵀ (Cholesky); X -> L⁻¹ X L⁻ᵀ
+    L = np.linalg.cholesky(M)
+    Li = np.linalg.inv(L)
+    B0, B_b11, B_lat, B_N, B_G, K0, K_N, K_spin = (Li @ X @ Li.T for X in BK)
+    T_inv = np.kron(np.eye(2), Li.T)  # x = T⁻¹ x'
+    C_fixed, C_kin, C_creep, C_normal = (C @ T_inv for C in _output_rows(lin))
     law = lin.params.adhesion
     nm = NativeModel(
-        m=lin.m, M=M, B0=B0, B_b11=B_b11, B_lat=B_lat, B_N=B_N, B_G=B_G, K0=K0, K_N=K_N,
-        K_spin=K_spin, F=lin._Fu.copy(), C_fixed=C_fixed, C_kin=C_kin, C_creep=C_creep,
-        C_normal=C_normal,
+        m=lin.m, M=np.eye(lin.m), B0=B0, B_b11=B_b11, B_lat=B_lat, B_N=B_N, B_G=B_G, K0=K0,
+        K_N=K_N, K_spin=K_spin, F=Li @ lin._Fu, C_fixed=C_fixed, C_kin=C_kin, C_creep=C_creep,
+        C_normal=C_normal, transform=np.kron(np.eye(2), L.T),
         law={"a": law.a, "b": law.b * KMH_PER_MS, "c": law.c, "rho": law.rho},
         normal_load=float(lin.params.normal_load),
         spin_per_speed=float(contact_terms(lin.matrices, lin.params, OperatingPoint(0.0, 1.0),
@@ -196,11 +205,14 @@ def check_native_model(nm: NativeModel, lin: LinearWheelsetModel) -> list[str]:
     def rel(a, b):
         return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300))
 
+    T = nm.transform
+    Ti = np.linalg.inv(T)
     for s0, v in CHECK_POINTS:
         om = lin.at(s0, v)
         C, y0 = nm.output(s0, v)
-        for name, mine, ref in (("A", nm.state_matrix(s0, v), om.A), ("B", nm.input_matrix(), om.B),
-                                ("C", C, om.C), ("y0", y0, om.y0)):
+        for name, mine, ref in (("A", nm.state_matrix(s0, v), T @ om.A @ Ti),
+                                ("B", nm.input_matrix(), T @ om.B), ("C", C, om.C @ Ti),
+                                ("y0", y0, om.y0)):
             e = rel(mine, ref)
             if not e <= CHECK_TOLERANCE:
                 problems.append(f"{name} at s0 = {s0:g}, v = {v:g} m/s differs by {e:.3g} "

@@ -10,7 +10,9 @@ N times with z = (h/N)·A (N = ⌈h / MAX_SUBSTEP⌉).  With γ a root of the La
 L-stable (R(−∞) = 0), so the stiff contact coordinates (poles down to −1.8e5 1/s and a
 170 kHz pair, ``docs/fmu.md``) relax to their quasi-static response as in the exact solution.
 One real pole means one factorisation per step; with the second-order structure it is of
-``M + cB + c²K`` (m × m) instead of the 2m × 2m ``I − cA``.
+``M + cB + c²K`` (m × m) instead of the 2m × 2m ``I − cA``.  In partial fractions,
+``R(z) = Σ_j c_j (1 − γz)^{−j}`` (:func:`partial_fractions`), a substep is k solves with that
+factorisation and no product with A.
 
 Chosen here: k = 5 and the A-stable root γ = 0.278053841136… (|R(iy)| ≤ 1 checked on a grid by
 :func:`restricted_approximation`).  Measured against the exact zero-order hold (tests and
@@ -72,6 +74,15 @@ def restricted_approximation(k: int = ORDER) -> tuple[float, np.ndarray]:
     if best is None:
         raise ValueError(f"no A-stable restricted approximation of order {k}")
     return float(best[1]), numerator(k, best[1])
+
+
+def partial_fractions(k: int, gamma: float) -> np.ndarray:
+    """c_1 … c_k with R(z) = Σ_j c_j (1 − γz)^{−j}: the form the runtime applies (k solves with
+    one factorisation, no products with A).  Σ c_j = R(0) = 1."""
+    M = np.zeros((k, k))
+    for j in range(1, k + 1):
+        M[:k - j + 1, j - 1] = [math.comb(k - j, i) * (-gamma) ** i for i in range(k - j + 1)]
+    return np.linalg.solve(M, numerator(k, gamma))
 
 
 def substeps(h: float) -> int:

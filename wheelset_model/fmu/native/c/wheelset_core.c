@@ -7,6 +7,14 @@
 
 #define WSN_PI 3.14159265358979323846
 
+/* The dense kernels also run as AVX2 clones where the processor has them (GCC on x86-64 Linux:
+ * chosen once, when the library is loaded); the results agree to round-off. */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define WSN_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define WSN_CLONES
+#endif
+
 /* ---- adhesion law, eqs 20-21 and the slope of eq 26 (rail.adhesion) ---------------------- */
 
 void wsn_adhesion(const wsn_law *law, double s, double v, double *mu, double *slope)
@@ -26,7 +34,8 @@ void wsn_adhesion(const wsn_law *law, double s, double v, double *mu, double *sl
 size_t wsn_work_bytes(const wsn_model *md)
 {
     size_t m = (size_t)md->m, n = 2 * m;
-    size_t doubles = 3 * m * m + WSN_OUTPUTS * n + 6 * n + n * n + 2 * n;
+    size_t doubles = 3 * m * m + WSN_OUTPUTS * n + 6 * (n + WSN_INPUTS) + n * n + 2 * n
+                     + n * (n + WSN_INPUTS);
     return doubles * sizeof(double) + m * sizeof(int);
 }
 
@@ -35,23 +44,25 @@ void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
     size_t m = (size_t)md->m, n = 2 * m;
     double *p = (double *)memory;
     memset(w, 0, sizeof *w);
-    w->B = p; p += m * m;
-    w->K = p; p += m * m;
+    w->BK = p; p += 2 * m * m;
     w->S = p; p += m * m;
     w->C = p; p += WSN_OUTPUTS * n;
-    w->t1 = p; p += n;
-    w->t2 = p; p += n;
-    w->t3 = p; p += n;
-    w->t4 = p; p += n;
-    w->acc = p; p += n;
-    w->y = p; p += n;
+    w->t1 = p; p += n + WSN_INPUTS;
+    w->t2 = p; p += n + WSN_INPUTS;
+    w->t3 = p; p += n + WSN_INPUTS;
+    w->t4 = p; p += n + WSN_INPUTS;
+    w->acc = p; p += n + WSN_INPUTS;
+    w->y = p; p += n + WSN_INPUTS;
+    w->phi = p; p += n * (n + WSN_INPUTS);
     w->A = p; p += n * n;
     w->wr = p; p += n;
     w->wi = p; p += n;
     w->piv = (int *)p;
 }
 
-/* ---- the model at an operating point ---------------------------------------------------------- */
+/* ---- the model at an operating point ----------------------------------------------------------
+ * Coordinates with M = I.  B and K are kept column by column (w->BK: the 2m columns of
+ * [B K], each m long), so every product below is a sum of contiguous columns. */
 
 static void affine(double *out, size_t len, const double *base, int k, const double *const *pieces,
                    const double *coef)
@@ -74,17 +85,23 @@ void wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double r
     double omega0 = md->spin_per_speed * v;
     const double *bp[4] = {md->B_b11, md->B_lat, md->B_N, md->B_G};
     double bc[4] = {w->b11, 1.0 / v, w->mu0, omega0};
-    affine(w->B, m * m, md->B0, 4, bp, bc);
+    affine(w->BK, m * m, md->B0, 4, bp, bc);
     const double *kp[2] = {md->K_N, md->K_spin};
     double kc[2] = {w->mu0, omega0 * omega0};
-    affine(w->K, m * m, md->K0, 2, kp, kc);
+    affine(w->BK + m * m, m * m, md->K0, 2, kp, kc);
+    /* the output rows, kept column by column (C(k, j) = w->C[j WSN_OUTPUTS + k]) */
     double *C = w->C;
-    memcpy(C, md->C_fixed, n * sizeof(double));
-    for (size_t j = 0; j < 2 * n; j++) {
-        C[n + j] = md->C_kin[j] / v;
-        C[3 * n + j] = w->b11 * md->C_creep[j] + w->mu0 * md->C_normal[j];
+    const size_t no = WSN_OUTPUTS;
+    for (size_t j = 0; j < n; j++) {
+        double *cj = C + j * no;
+        cj[0] = md->C_fixed[j];
+        for (size_t k = 0; k < 2; k++) {
+            cj[1 + k] = md->C_kin[k * n + j] / v;
+            cj[3 + k] = w->b11 * md->C_creep[k * n + j] + w->mu0 * md->C_normal[k * n + j];
+        }
+        for (size_t k = 0; k < 4; k++)
+            cj[5 + k] = md->C_fixed[(1 + k) * n + j];
     }
-    memcpy(C + 5 * n, md->C_fixed + n, 4 * n * sizeof(double));
     double F0 = w->mu0 * md->normal_load;
     double y0[WSN_OUTPUTS] = {0.0, s0, s0, F0, F0, 0.0, 0.0, 0.0, 0.0};
     memcpy(w->y0, y0, sizeof y0);
@@ -93,54 +110,64 @@ void wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double r
     w->rho = rho;
     w->valid = 1;
     w->h_lu = 0.0;
+    w->cache_cols = 0;
     w->poles_valid = 0;
+    w->serial++;
 }
 
-/* ---- dense kernels (m x m, row-major) ----------------------------------------------------------- */
+/* ---- dense kernels (column-major, m rows) --------------------------------------------------------- */
 
-static void matvec(const double *A, const double *x, double *y, size_t m)
+/* y = sum_j cols[:, j] x[j], j < ncols (columns of m; four at a time, so y is loaded and
+ * stored once per four columns). */
+WSN_CLONES static void colsum(const double *cols, const double *x, size_t ncols, double *restrict y, size_t m)
 {
-    for (size_t i = 0; i < m; i++) {
-        const double *row = A + i * m;
-        double s = 0.0;
-        for (size_t j = 0; j < m; j++)
-            s += row[j] * x[j];
-        y[i] = s;
+    size_t j = 0;
+    memset(y, 0, m * sizeof(double));
+    for (; j + 4 <= ncols; j += 4) {
+        const double *c0 = cols + j * m, *c1 = c0 + m, *c2 = c1 + m, *c3 = c2 + m;
+        const double x0 = x[j], x1 = x[j + 1], x2 = x[j + 2], x3 = x[j + 3];
+        for (size_t i = 0; i < m; i++)
+            y[i] += (c0[i] * x0 + c1[i] * x1) + (c2[i] * x2 + c3[i] * x3);
+    }
+    for (; j < ncols; j++) {
+        const double xj = x[j], *c = cols + j * m;
+        for (size_t i = 0; i < m; i++)
+            y[i] += c[i] * xj;
     }
 }
 
+/* LU with partial pivoting of a column-major m x m matrix (a(i, j) = a[j m + i]). */
 static int lu_factor(double *a, int *piv, size_t m)
 {
     for (size_t k = 0; k < m; k++) {
+        double *ck = a + k * m;
         size_t p = k;
-        double big = fabs(a[k * m + k]);
         for (size_t i = k + 1; i < m; i++)
-            if (fabs(a[i * m + k]) > big) {
-                big = fabs(a[i * m + k]);
+            if (fabs(ck[i]) > fabs(ck[p]))
                 p = i;
-            }
         piv[k] = (int)p;
-        if (!(big > 0.0))
+        if (!(fabs(ck[p]) > 0.0))
             return -1;
         if (p != k)
             for (size_t j = 0; j < m; j++) {
-                double t = a[k * m + j];
-                a[k * m + j] = a[p * m + j];
-                a[p * m + j] = t;
+                double t = a[j * m + k];
+                a[j * m + k] = a[j * m + p];
+                a[j * m + p] = t;
             }
-        double inv = 1.0 / a[k * m + k];
-        for (size_t i = k + 1; i < m; i++) {
-            double l = a[i * m + k] * inv;
-            a[i * m + k] = l;
-            if (l != 0.0)
-                for (size_t j = k + 1; j < m; j++)
-                    a[i * m + j] -= l * a[k * m + j];
+        double inv = 1.0 / ck[k];
+        for (size_t i = k + 1; i < m; i++)
+            ck[i] *= inv;
+        for (size_t j = k + 1; j < m; j++) {
+            double *cj = a + j * m, f = cj[k];
+            if (f != 0.0)
+                for (size_t i = k + 1; i < m; i++)
+                    cj[i] -= ck[i] * f;
         }
     }
     return 0;
 }
 
-static void lu_solve(const double *a, const int *piv, double *b, size_t m)
+WSN_CLONES static void lu_solve(const double *a, const int *piv, double *b, size_t m)
 {
     for (size_t k = 0; k < m; k++) {
         size_t p = (size_t)piv[k];
@@ -150,118 +177,130 @@ static void lu_solve(const double *a, const int *piv, double *b, size_t m)
             b[p] = t;
         }
     }
-    for (size_t i = 1; i < m; i++) {
-        double s = b[i];
-        for (size_t j = 0; j < i; j++)
-            s -= a[i * m + j] * b[j];
-        b[i] = s;
+    for (size_t j = 0; j < m; j++) {
+        const double *c = a + j * m, bj = b[j];
+        for (size_t i = j + 1; i < m; i++)
+            b[i] -= c[i] * bj;
     }
-    for (size_t i = m; i-- > 0;) {
-        double s = b[i];
-        for (size_t j = i + 1; j < m; j++)
-            s -= a[i * m + j] * b[j];
-        b[i] = s / a[i * m + i];
+    for (size_t j = m; j-- > 0;) {
+        const double *c = a + j * m;
+        double bj = b[j] / c[j];
+        b[j] = bj;
+        for (size_t i = 0; i < j; i++)
+            b[i] -= c[i] * bj;
     }
 }
 
 /* ---- the time step -------------------------------------------------------------------------------
  * x = [q'; q] advances over h with u held by N equal substeps of the L-stable rational
- * approximation R(z) = P(z) / (1 - gamma z)^k of exp(z) (order k), applied to the system
- * augmented by the constant input.  Every solve with (I - c A), c = gamma hs, reduces to one
- * with S = M + c B + c^2 K (m x m), factorised once per step. */
+ * approximation R(z) = P(z) / (1 - gamma z)^k of exp(z) (order k), applied in partial fractions
+ * to the system augmented by the constant input (fmu.native.method).  Every solve with (I - c A),
+ * c = gamma hs, reduces to one with S = I + c B + c^2 K (m x m), factorised once per step. */
 
-/* y <- hs (A y_in + Bin u t); y_in = [ya; yb] */
-static void apply_a(const wsn_model *md, const wsn_work *w, const double *yin, const double *Fu,
-                    double t, double hs, double *yout, double *tmp)
-{
-    size_t m = (size_t)md->m;
-    const double *ya = yin, *yb = yin + m;
-    double *r = tmp, *r2 = tmp + m;
-    matvec(w->B, ya, r, m);
-    matvec(w->K, yb, r2, m);
-    for (size_t i = 0; i < m; i++)
-        r[i] = Fu[i] * t - r[i] - r2[i];
-    matvec(md->Minv, r, yout, m);
-    for (size_t i = 0; i < m; i++) {
-        yout[i] *= hs;
-        yout[m + i] = hs * ya[i];
-    }
-}
-
-/* r <- (I - c A)^{-1} (r + c Bin u tau) */
-static void solve_stage(const wsn_model *md, wsn_work *w, double *r, const double *Fu, double tau,
+/* r <- (I - c A)^{-1} (r + c Bin u tau):  S a = r1 + c (F u tau - K r2),  b = r2 + c a */
+static void solve_stage(const wsn_model *md, wsn_work *w, double *r, const double *fu, double tau,
                         double c, double *tmp)
 {
     size_t m = (size_t)md->m;
-    double *r1 = r, *r2 = r + m, *a = tmp, *k2 = tmp + m;
-    matvec(md->M, r1, a, m);
-    matvec(w->K, r2, k2, m);
+    double *r1 = r, *r2 = r + m;
+    colsum(w->BK + m * m, r2, m, tmp, m);
     for (size_t i = 0; i < m; i++)
-        a[i] += c * (Fu[i] * tau - k2[i]);
-    lu_solve(w->S, w->piv, a, m);
-    for (size_t i = 0; i < m; i++) {
-        r1[i] = a[i];
-        r2[i] += c * a[i];
+        r1[i] += c * (fu[i] * tau - tmp[i]);
+    lu_solve(w->S, w->piv, r1, m);
+    for (size_t i = 0; i < m; i++)
+        r2[i] += c * r1[i];
+}
+
+static int factorise(const wsn_model *md, wsn_work *w, double hs)
+{
+    size_t m = (size_t)md->m;
+    double c = md->gamma * hs;
+    const double *B = w->BK, *K = w->BK + m * m;
+    for (size_t i = 0; i < m * m; i++)
+        w->S[i] = c * B[i] + c * c * K[i];
+    for (size_t i = 0; i < m; i++)
+        w->S[i * m + i] += 1.0;
+    if (lu_factor(w->S, w->piv, m) != 0)
+        return -1;
+    w->h_lu = hs;
+    return 0;
+}
+
+/* One application of the step map to y (u held), in place: N substeps of
+ * R(hs A) [y; 1] = sum_j c_j (I - gamma hs A_aug)^-j [y; 1]. */
+static void step_map(const wsn_model *md, wsn_work *w, double *y, const double *fu, int N, double hs)
+{
+    size_t n = 2 * (size_t)md->m;
+    double c = md->gamma * hs, *acc = w->acc, *tmp = w->t2;
+    const double *cf = md->fractions;
+    for (int sub = 0; sub < N; sub++) {
+        memset(acc, 0, n * sizeof(double));
+        for (int j = 0; j < md->order; j++) {
+            solve_stage(md, w, y, fu, 1.0, c, tmp);
+            for (size_t i = 0; i < n; i++)
+                acc[i] += cf[j] * y[i];
+        }
+        memcpy(y, acc, n * sizeof(double));
     }
+}
+
+/* Column j of the step map [Phi Gamma] for the current model and step into col (n entries). */
+static void map_column(const wsn_model *md, wsn_work *w, size_t j, int N, double hs, double *col)
+{
+    size_t m = (size_t)md->m, n = 2 * m;
+    double *fu = w->t4;
+    memset(col, 0, n * sizeof(double));
+    memset(fu, 0, m * sizeof(double));
+    if (j < n)
+        col[j] = 1.0;
+    else
+        for (size_t i = 0; i < m; i++)
+            fu[i] = md->F[i * WSN_INPUTS + (j - n)];
+    step_map(md, w, col, fu, N, hs);
 }
 
 int wsn_step(const wsn_model *md, wsn_work *w, double *x, const double *u, double h)
 {
-    size_t m = (size_t)md->m, n = 2 * m;
+    size_t m = (size_t)md->m, n = 2 * m, cols = n + WSN_INPUTS;
     double Nf = ceil(h / md->max_substep * (1.0 - 1e-12));
     int N = Nf < 1.0 ? 1 : (int)Nf;
-    double hs = h / N, c = md->gamma * hs;
-    if (w->h_lu != hs) {
-        for (size_t i = 0; i < m * m; i++)
-            w->S[i] = md->M[i] + c * w->B[i] + c * c * w->K[i];
-        if (lu_factor(w->S, w->piv, m) != 0)
+    double hs = h / N, *y = w->t3;
+    int same = w->cache_serial == w->serial && w->cache_h == h;
+    if (same && w->cache_cols == cols) { /* inputs held: x <- Phi x + Gamma u */
+        memcpy(w->y, x, n * sizeof(double));
+        memcpy(w->y + n, u, WSN_INPUTS * sizeof(double));
+        colsum(w->phi, w->y, cols, y, n);
+    } else {
+        if (w->h_lu != hs && factorise(md, w, hs) != 0)
             return -1;
-        w->h_lu = hs;
-    }
-    double *fu = w->t4; /* generalised input force F u (m entries) */
-    for (size_t i = 0; i < m; i++) {
-        double s = 0.0;
-        for (int j = 0; j < WSN_INPUTS; j++)
-            s += md->F[i * WSN_INPUTS + j] * u[j];
-        fu[i] = s;
-    }
-    double *acc = w->acc, *y = w->y, *ynew = w->t1, *tmp = w->t2;
-    memcpy(y, x, n * sizeof(double));
-    for (int sub = 0; sub < N; sub++) {
-        const double *p = md->numerator;
-        for (size_t i = 0; i < n; i++)
-            acc[i] = p[0] * y[i];
-        double t = 1.0;
-        for (int j = 1; j < md->order; j++) {
-            apply_a(md, w, y, fu, t, hs, ynew, tmp);
-            memcpy(y, ynew, n * sizeof(double));
-            t = 0.0;
-            for (size_t i = 0; i < n; i++)
-                acc[i] += p[j] * y[i];
+        double *fu = w->t4; /* generalised input force F u (m entries) */
+        for (size_t i = 0; i < m; i++) {
+            double s = 0.0;
+            for (int j = 0; j < WSN_INPUTS; j++)
+                s += md->F[i * WSN_INPUTS + j] * u[j];
+            fu[i] = s;
         }
-        for (int j = 0; j < md->order; j++)
-            solve_stage(md, w, acc, fu, p[0], c, tmp);
-        memcpy(y, acc, n * sizeof(double));
+        memcpy(y, x, n * sizeof(double));
+        step_map(md, w, y, fu, N, hs);
+        if (!same) { /* a new model or step: a cache starts when the next step is the same */
+            w->cache_serial = w->serial;
+            w->cache_h = h;
+            w->cache_cols = 0;
+        } else /* the same again: spread forming the step map over the following steps */
+            for (int k = 0; k < WSN_CACHE_COLUMNS && w->cache_cols < cols; k++, w->cache_cols++)
+                map_column(md, w, w->cache_cols, N, hs, w->phi + w->cache_cols * n);
     }
     double norm = 0.0;
     for (size_t i = 0; i < n; i++)
         norm += y[i] * y[i];
-    if (!isfinite(norm))
-        return -2;
-    memcpy(w->t3, y, n * sizeof(double)); /* the new state, taken by the caller */
-    return 0;
+    return isfinite(norm) ? 0 : -2; /* the new state is w->t3, taken by the caller */
 }
 
 void wsn_outputs(const wsn_model *md, const wsn_work *w, const double *x, double *y)
 {
-    size_t n = 2 * (size_t)md->m;
-    for (int k = 0; k < WSN_OUTPUTS; k++) {
-        const double *row = w->C + k * n;
-        double s = 0.0;
-        for (size_t i = 0; i < n; i++)
-            s += row[i] * x[i];
-        y[k] = s + w->y0[k];
-    }
+    colsum(w->C, x, 2 * (size_t)md->m, y, WSN_OUTPUTS);
+    for (int k = 0; k < WSN_OUTPUTS; k++)
+        y[k] += w->y0[k];
 }
 
 /* ---- poles: eigenvalues of A = [[-M^-1 B, -M^-1 K], [I, 0]] ------------------------------------ */
@@ -272,19 +311,15 @@ int wsn_poles(const wsn_model *md, wsn_work *w)
         return 0;
     size_t m = (size_t)md->m, n = 2 * m;
     double *A = w->A;
+    const double *B = w->BK, *K = w->BK + m * m;
     memset(A, 0, n * n * sizeof(double));
-    for (size_t i = 0; i < m; i++)
+    for (size_t i = 0; i < m; i++) {
         for (size_t j = 0; j < m; j++) {
-            double sb = 0.0, sk = 0.0;
-            for (size_t l = 0; l < m; l++) {
-                sb += md->Minv[i * m + l] * w->B[l * m + j];
-                sk += md->Minv[i * m + l] * w->K[l * m + j];
-            }
-            A[i * n + j] = -sb;
-            A[i * n + m + j] = -sk;
+            A[i * n + j] = -B[j * m + i];
+            A[i * n + m + j] = -K[j * m + i];
         }
-    for (size_t i = 0; i < m; i++)
         A[(m + i) * n + i] = 1.0;
+    }
     if (wsn_eigenvalues(A, (int)n, w->wr, w->wi) != 0)
         return -1;
     double mr = -INFINITY, big = 0.0;

@@ -7,18 +7,19 @@
 #include <stddef.h>
 
 #define WSN_INPUTS 3   /* torque_excitation, vertical_force_left, vertical_force_right */
-#define WSN_OUTPUTS 9  /* wheel_twist ... wheel_longitudinal_right (rail.linear_model.OUTPUTS) */
+#define WSN_OUTPUTS 9
+#define WSN_CACHE_COLUMNS 4 /* columns of the held-input step map formed per step */  /* wheel_twist ... wheel_longitudinal_right (rail.linear_model.OUTPUTS) */
 
 /* Adhesion law of eqs 20-21 in SI: f = a exp(-b v |s|) + c, b per m/s of slip velocity. */
 typedef struct {
     double a, b, c, rho;
 } wsn_law;
 
-/* The reduced model M q'' + B(p) q' + K(p) q = F u (docs/fmu.md, "The native FMU").
- * Matrices row-major; m x m unless stated. */
+/* The reduced model q'' + B(p) q' + K(p) q = F u (docs/fmu.md, "The native FMU").
+ * Coordinates with M = I; the B and K pieces column-major (m x m), the rest row-major. */
 typedef struct {
     int m;
-    const double *M, *Minv, *B0, *B_b11, *B_lat, *B_N, *B_G, *K0, *K_N, *K_spin;
+    const double *B0, *B_b11, *B_lat, *B_N, *B_G, *K0, *K_N, *K_spin;
     const double *F;        /* m x WSN_INPUTS */
     const double *C_fixed;  /* 5 x 2m: twist, vertical L/R, longitudinal L/R */
     const double *C_kin;    /* 2 x 2m, times 1/v */
@@ -31,7 +32,7 @@ typedef struct {
     double max_substep;     /* [s] */
     int order;              /* k of the restricted rational approximation */
     double gamma;           /* its pole 1/gamma */
-    const double *numerator;/* order coefficients of P(z) */
+    const double *fractions;/* c_1..c_k: R(z) = sum_j c_j (1 - gamma z)^-j */
     double stability_tolerance;
 } wsn_model;
 
@@ -40,13 +41,18 @@ typedef struct {
     double s0, v, rho;      /* operating point the matrices below belong to */
     int valid;
     double mu0, slope, b11;
-    double *B, *K;          /* m x m */
-    double *C;              /* WSN_OUTPUTS x 2m */
+    double *BK;             /* columns of [B K] (m x 2m, column-major) */
+    unsigned serial;        /* counts wsn_prepare calls */
+    double *C;              /* WSN_OUTPUTS x 2m, column-major */
     double y0[WSN_OUTPUTS];
     double h_lu;            /* substep of the factorisation below (0: none) */
     double *S;              /* m x m, LU of M + c B + c^2 K */
     int *piv;
-    double *t1, *t2, *t3, *t4, *acc, *y; /* 2m each */
+    double *t1, *t2, *t3, *t4, *acc, *y; /* 2m + WSN_INPUTS each */
+    double *phi;            /* the step map [Phi Gamma] while the inputs are held (column-major) */
+    unsigned cache_serial;  /* model (serial) and step the columns of phi belong to */
+    double cache_h;
+    size_t cache_cols;      /* columns formed so far */
     int poles_valid;
     double max_real;
     int stable;

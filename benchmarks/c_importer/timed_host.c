@@ -1,0 +1,251 @@
+/* A compiled FMI 2.0 importer that times every communication step of a whole run, as a
+ * real-time rig or a system simulator pays it: dlopen(RTLD_NOW | RTLD_LOCAL), no Python, the
+ * inputs set at every step, every Real output and `stable` read after it.
+ *
+ * usage: timed_host <unzipped-fmu-dir> <model-identifier> <scenario> <steps> <step-size>
+ *                   [--csv FILE] [name=value ...]
+ *
+ * scenario (t = simulated time, T = steps x step-size):
+ *   ramp      s0 = 0.005 + 0.002 t/T, v = 40 km/h + 1 m/s^2 t, torque 500 sin(2 pi 15 t) N.m,
+ *             vertical forces 2 kN sin(2 pi 60 t) / 0
+ *   speed     s0 held (start value), v = 40 km/h + 1 m/s^2 t, the same torque
+ *   constant  every input held at its start value
+ *   sweep     s0 = 0.004 + 0.016 t/T (across the adhesion peak), v held, the same torque
+ * name=value sets a start value before fmi2EnterInitializationMode (Real, or String when the
+ * value is not a number). Prints one line of statistics (seconds per step):
+ *   steps=N mean=... median=... p99=... max=... first=... failed_at=-1
+ * and with --csv the outputs after every step.  Exit status 0 when every call succeeded.
+ * Build: cc -O2 -o timed_host timed_host.c -ldl -lm */
+#define _DEFAULT_SOURCE
+#include <dlfcn.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+typedef void *fmi2Component;
+typedef unsigned int fmi2ValueReference;
+typedef int fmi2Boolean;
+typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
+typedef struct {
+    void (*logger)(void *, const char *, fmi2Status, const char *, const char *, ...);
+    void *(*allocateMemory)(size_t, size_t);
+    void (*freeMemory)(void *);
+    void (*stepFinished)(void *, fmi2Status);
+    void *componentEnvironment;
+} Callbacks;
+
+typedef fmi2Component (*Instantiate_t)(const char *, int, const char *, const char *,
+                                       const Callbacks *, fmi2Boolean, fmi2Boolean);
+typedef fmi2Status (*Setup_t)(fmi2Component, fmi2Boolean, double, double, fmi2Boolean, double);
+typedef fmi2Status (*Comp_t)(fmi2Component);
+typedef fmi2Status (*DoStep_t)(fmi2Component, double, double, fmi2Boolean);
+typedef fmi2Status (*SetReal_t)(fmi2Component, const fmi2ValueReference *, size_t, const double *);
+typedef fmi2Status (*GetReal_t)(fmi2Component, const fmi2ValueReference *, size_t, double *);
+typedef fmi2Status (*GetBool_t)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Boolean *);
+typedef fmi2Status (*SetString_t)(fmi2Component, const fmi2ValueReference *, size_t,
+                                  const char *const *);
+typedef void (*Free_t)(fmi2Component);
+
+static void logger(void *env, const char *inst, fmi2Status st, const char *cat, const char *msg, ...)
+{
+    char buf[4096];
+    va_list ap;
+    (void)env;
+    va_start(ap, msg);
+    vsnprintf(buf, sizeof buf, msg ? msg : "", ap);
+    va_end(ap);
+    fprintf(stderr, "[%s %d %s] %s\n", inst ? inst : "?", (int)st, cat ? cat : "", buf);
+}
+
+/* Value references of the wheelset FMUs (docs/fmu.md; the same in both runtimes). */
+enum { S0 = 0, V = 1, TORQUE = 3, VL = 4, VR = 5, OUT0 = 6, NOUT = 10, STABLE = 16 };
+static const char *const NAMES[] = {"s0", "v", "A", "torque_excitation", "vertical_force_left",
+    "vertical_force_right", "alpha", "beta", "N0", "r", "rho_ad", "rayleigh_a", "rayleigh_b",
+    "torque_position", "freezing_frequency", "preset", "freezing", "contact_model", "modes",
+    "discretisation"};
+static const unsigned VRS[] = {0, 1, 2, 3, 4, 5, 17, 18, 19, 20, 21, 22, 23, 24, 25, 27, 28, 37,
+                               26, 38};
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+static int cmp(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static void *sym(void *lib, const char *name)
+{
+    void *p = dlsym(lib, name);
+    if (!p) {
+        fprintf(stderr, "missing symbol %s\n", name);
+        exit(2);
+    }
+    return p;
+}
+
+static void inputs(const char *scenario, double t, double T, double s0_start, double v_start,
+                   double u[5])
+{
+    double v40 = 40.0 / 3.6, torque = 500.0 * sin(2 * M_PI * 15.0 * t);
+    u[0] = s0_start;
+    u[1] = v_start;
+    u[2] = u[3] = u[4] = 0.0;
+    if (!strcmp(scenario, "ramp")) {
+        u[0] = 0.005 + 0.002 * t / T;
+        u[1] = v40 + t;
+        u[2] = torque;
+        u[3] = 2000.0 * sin(2 * M_PI * 60.0 * t);
+    } else if (!strcmp(scenario, "speed")) {
+        u[1] = v40 + t;
+        u[2] = torque;
+    } else if (!strcmp(scenario, "sweep")) {
+        u[0] = 0.004 + 0.016 * t / T;
+        u[2] = torque;
+    }
+}
+
+static int set_start(fmi2Component c, SetReal_t setReal, SetString_t setString, const char *arg,
+                     double *s0, double *v)
+{
+    char name[64];
+    const char *eq = strchr(arg, '=');
+    if (!eq || eq - arg >= (long)sizeof name)
+        return -1;
+    memcpy(name, arg, (size_t)(eq - arg));
+    name[eq - arg] = '\0';
+    for (size_t i = 0; i < sizeof VRS / sizeof VRS[0]; i++)
+        if (!strcmp(name, NAMES[i])) {
+            char *end;
+            double x = strtod(eq + 1, &end);
+            fmi2ValueReference vr = VRS[i];
+            if (*end == '\0' && end != eq + 1) {
+                if (vr == S0)
+                    *s0 = x;
+                if (vr == V)
+                    *v = x;
+                return setReal(c, &vr, 1, &x) == fmi2OK ? 0 : -1;
+            }
+            const char *s = eq + 1;
+            return setString(c, &vr, 1, &s) == fmi2OK ? 0 : -1;
+        }
+    fprintf(stderr, "unknown variable %s\n", name);
+    return -1;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 6) {
+        fprintf(stderr, "usage: %s <fmu-dir> <model-identifier> <ramp|speed|constant|sweep> "
+                "<steps> <step-size> [--csv FILE] [name=value ...]\n", argv[0]);
+        return 1;
+    }
+    char path[4096], uri[4200], guid[128] = "";
+    const char *dir = argv[1], *model = argv[2], *scenario = argv[3];
+    int steps = atoi(argv[4]), first_arg = 6;
+    double h = strtod(argv[5], NULL);
+    FILE *csv = NULL;
+    if (argc > 7 && !strcmp(argv[6], "--csv")) {
+        csv = fopen(argv[7], "w");
+        first_arg = 8;
+    }
+    snprintf(path, sizeof path, "%s/modelDescription.xml", dir);
+    FILE *md = fopen(path, "r");
+    if (!md) {
+        fprintf(stderr, "cannot read %s\n", path);
+        return 2;
+    }
+    char line[8192];
+    while (fgets(line, sizeof line, md) && !guid[0]) {
+        char *g = strstr(line, "guid=\"");
+        if (g) {
+            g += 6;
+            size_t k = strcspn(g, "\"");
+            memcpy(guid, g, k < sizeof guid ? k : sizeof guid - 1);
+        }
+    }
+    fclose(md);
+    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, model);
+    void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!lib) {
+        fprintf(stderr, "dlopen: %s\n", dlerror());
+        return 2;
+    }
+    Instantiate_t inst = (Instantiate_t)sym(lib, "fmi2Instantiate");
+    Setup_t setup = (Setup_t)sym(lib, "fmi2SetupExperiment");
+    Comp_t enter = (Comp_t)sym(lib, "fmi2EnterInitializationMode");
+    Comp_t exitInit = (Comp_t)sym(lib, "fmi2ExitInitializationMode");
+    Comp_t term = (Comp_t)sym(lib, "fmi2Terminate");
+    DoStep_t doStep = (DoStep_t)sym(lib, "fmi2DoStep");
+    SetReal_t setReal = (SetReal_t)sym(lib, "fmi2SetReal");
+    GetReal_t getReal = (GetReal_t)sym(lib, "fmi2GetReal");
+    GetBool_t getBool = (GetBool_t)sym(lib, "fmi2GetBoolean");
+    SetString_t setString = (SetString_t)sym(lib, "fmi2SetString");
+    Free_t freeInst = (Free_t)sym(lib, "fmi2FreeInstance");
+    Callbacks cb = {logger, calloc, free, NULL, NULL};
+    snprintf(uri, sizeof uri, "file://%s/resources", dir);
+    fmi2Component c = inst("timed", 1, guid, uri, &cb, 0, 0);
+    if (!c)
+        return 3;
+    double s0 = 0.009, v = 40.0 / 3.6;
+    if (setup(c, 0, 0.0, 0.0, 0, 0.0) != fmi2OK)
+        return 3;
+    for (int k = first_arg; k < argc; k++)
+        if (set_start(c, setReal, setString, argv[k], &s0, &v) != 0)
+            return 3;
+    if (enter(c) != fmi2OK || exitInit(c) != fmi2OK)
+        return 3;
+    double *dt = malloc(sizeof(double) * (size_t)steps), y[NOUT], T = steps * h, u[5];
+    const fmi2ValueReference in_vr[5] = {S0, V, TORQUE, VL, VR};
+    fmi2ValueReference out_vr[NOUT], st_vr = STABLE;
+    for (int k = 0; k < NOUT; k++)
+        out_vr[k] = OUT0 + (unsigned)k;
+    int failed = -1;
+    for (int i = 0; i < steps; i++) {
+        double t = i * h;
+        fmi2Boolean stable;
+        inputs(scenario, t, T, s0, v, u);
+        double t0 = now();
+        fmi2Status st = setReal(c, in_vr, 5, u);
+        if (st == fmi2OK)
+            st = doStep(c, t, h, 1);
+        if (st == fmi2OK)
+            st = getReal(c, out_vr, NOUT, y);
+        if (st == fmi2OK)
+            st = getBool(c, &st_vr, 1, &stable);
+        dt[i] = now() - t0;
+        if (st != fmi2OK) {
+            failed = i;
+            steps = i;
+            break;
+        }
+        if (csv) {
+            fprintf(csv, "%.17g", t + h);
+            for (int k = 0; k < NOUT; k++)
+                fprintf(csv, ",%.17g", y[k]);
+            fprintf(csv, ",%d\n", stable ? 1 : 0);
+        }
+    }
+    double first = steps ? dt[0] : 0.0, mean = 0.0;
+    for (int i = 0; i < steps; i++)
+        mean += dt[i];
+    mean /= steps > 0 ? steps : 1;
+    qsort(dt, (size_t)steps, sizeof(double), cmp);
+    printf("steps=%d mean=%.9g median=%.9g p99=%.9g max=%.9g first=%.9g failed_at=%d\n", steps,
+           mean, steps ? dt[steps / 2] : 0.0, steps ? dt[(int)(0.99 * (steps - 1))] : 0.0,
+           steps ? dt[steps - 1] : 0.0, first, failed);
+    term(c);
+    freeInst(c);
+    if (csv)
+        fclose(csv);
+    free(dt);
+    return failed >= 0 ? 3 : 0;
+}
