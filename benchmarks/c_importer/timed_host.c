@@ -12,7 +12,7 @@
  *   constant  every input held at its start value
  *   sweep     s0 = 0.004 + 0.016 t/T (across the adhesion peak), v held, the same torque
  * name=value sets a start value before fmi2EnterInitializationMode (Real, or String when the
- * value is not a number). Prints one line of statistics (seconds per step):
+ * value is not a number); the scenario's inputs at t = 0 are set then too. Prints one line of statistics (seconds per step):
  *   steps=N mean=... median=... p99=... max=... first=... failed_at=-1
  * and with --csv the outputs after every step.  Exit status 0 when every call succeeded.
  * Build: cc -O2 -o timed_host timed_host.c -ldl -lm */
@@ -201,10 +201,11 @@ int main(int argc, char **argv)
     for (int k = first_arg; k < argc; k++)
         if (set_start(c, setReal, setString, argv[k], &s0, &v) != 0)
             return 3;
-    if (enter(c) != fmi2OK || exitInit(c) != fmi2OK)
-        return 3;
     double *dt = malloc(sizeof(double) * (size_t)steps), y[NOUT], T = steps * h, u[5];
     const fmi2ValueReference in_vr[5] = {S0, V, TORQUE, VL, VR};
+    inputs(scenario, 0.0, T, s0, v, u); /* the run's first inputs are its start values */
+    if (setReal(c, in_vr, 5, u) != fmi2OK || enter(c) != fmi2OK || exitInit(c) != fmi2OK)
+        return 3;
     fmi2ValueReference out_vr[NOUT], st_vr = STABLE;
     for (int k = 0; k < NOUT; k++)
         out_vr[k] = OUT0 + (unsigned)k;

@@ -218,3 +218,57 @@ def check_native_model(nm: NativeModel, lin: LinearWheelsetModel) -> list[str]:
                 problems.append(f"{name} at s0 = {s0:g}, v = {v:g} m/s differs by {e:.3g} "
                                 f"(relative; allowed {CHECK_TOLERANCE:g})")
     return problems
+
+
+#: Slips [1] and speeds [km/h] of the build-time pole scan (:func:`pole_scan`).
+SCAN_SLIPS = tuple(np.concatenate([-np.geomspace(1e-4, 0.9, 8), [0.0], np.geomspace(1e-4, 0.9, 14)]))
+SCAN_SPEEDS_KMH = (1.0, 5.0, 20.0, 40.0, 80.0, 160.0, 300.0)
+#: Poles with Re λ above this count as "near the axis" in the scan [1/s].
+NEAR_AXIS = -5.0
+#: K(p) is singular (the free rotation: a zero pole) when its smallest singular value is below
+#: this fraction of the largest.
+SINGULAR = 1e-13
+
+
+@dataclass(frozen=True)
+class PoleScan:
+    """What the build learns about the poles over the operating grid.
+
+    Attributes
+    ----------
+    track_radius : float
+        Twice the largest |λ| [1/s] of any pole with Re λ > :data:`NEAR_AXIS` on the grid: the
+        native runtime tracks every pole inside it.
+    candidates : int
+        Most poles (upper half-plane and real, without the zero) inside that radius at a point.
+    has_zero : bool
+        Every point has the free rotation's zero pole: K(p) has a null vector (smallest
+        singular value below :data:`SINGULAR` of the largest), so A(p) has λ = 0 exactly;
+        numerically it shows as |λ| up to about 3e-5 1/s where the model is stiffest.
+    """
+
+    track_radius: float
+    candidates: int
+    has_zero: bool
+
+
+def pole_scan(nm: NativeModel) -> PoleScan:
+    """Eigenvalues of ``nm`` over :data:`SCAN_SLIPS` × :data:`SCAN_SPEEDS_KMH`."""
+    near, tables = 0.0, []
+    has_zero = True
+    for v_kmh in SCAN_SPEEDS_KMH:
+        for s0 in SCAN_SLIPS:
+            v = v_kmh / KMH_PER_MS
+            sv = np.linalg.svd(nm.system(float(s0), v)[2], compute_uv=False)
+            singular = bool(sv[-1] < SINGULAR * sv[0])
+            has_zero &= singular
+            lam = np.linalg.eigvals(nm.state_matrix(float(s0), v))
+            if singular:
+                lam = np.delete(lam, np.argmin(np.abs(lam)))
+            tables.append(lam)
+            close = lam[lam.real > NEAR_AXIS]
+            if close.size:
+                near = max(near, float(np.abs(close).max()))
+    radius = 2.0 * max(near, 1.0)
+    count = max(int(np.sum((np.abs(lam) <= radius) & (lam.imag >= 0))) for lam in tables)
+    return PoleScan(radius, count, has_zero)

@@ -29,18 +29,24 @@ from wheelset_model.fmu.binary import FmuBuildError
 from wheelset_model.fmu.interface import VARIABLES, build_simulation, defaults
 from wheelset_model.fmu.model_description import validate
 from wheelset_model.fmu.native import method
-from wheelset_model.fmu.native.data import NativeModel, native_model
+from wheelset_model.fmu.native.data import NativeModel, PoleScan, native_model, pole_scan
 from wheelset_model.fmu.native.description import build_constants, model_description
 from wheelset_model.rail.poles import STABILITY_TOLERANCE
 from wheelset_model.rail.terms import MIN_SPEED
 
 MODEL_IDENTIFIER = "WheelsetRailNative"
 #: C sources of the runtime (package data), compiled in this order.
-SOURCES = ("wheelset_core.c", "wheelset_eigen.c", "fmi2_wheelset.c", "fmi2_wheelset_io.c",
+SOURCES = ("wheelset_core.c", "wheelset_eigen.c", "wheelset_poles.c", "fmi2_wheelset.c", "fmi2_wheelset_io.c",
            "fmi2_wheelset_state.c")
 HEADERS = ("wheelset_core.h", "wheelset_data.h", "wheelset_fmi.h")
 DATA_SOURCE = "wheelset_data.c"
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+#: Bound on a tracked pole's error where it decides max_pole_real [1/s], and the safety factor
+#: on its first-order residual bound (docs/fmu.md).
+POLE_TOLERANCE = 1e-7
+POLE_SAFETY = 10.0
+#: Most poles the runtime tracks (WSN_MAX_CANDIDATES in wheelset_core.h).
+MAX_CANDIDATES = 32
 CFLAGS = ("-std=c99", "-O3", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror")
 
 
@@ -62,7 +68,7 @@ def _array(name: str, a) -> str:
     return f"static const double {name}[{max(len(flat), 1)}] = {{\n{body or '0.0'}\n}};\n"
 
 
-def data_source(nm: NativeModel, guid: str) -> str:
+def data_source(nm: NativeModel, scan: PoleScan, guid: str) -> str:
     """The generated ``wheelset_data.c`` for ``nm``."""
     gamma, _ = method.restricted_approximation(method.ORDER)
     # B and K pieces column by column (the runtime sums columns); M̄ = I in these coordinates
@@ -85,7 +91,10 @@ def data_source(nm: NativeModel, guid: str) -> str:
         f"    .normal_load = {nm.normal_load.hex()}, .spin_per_speed = {nm.spin_per_speed.hex()},\n"
         f"    .min_speed = {float(MIN_SPEED).hex()}, .max_substep = {method.MAX_SUBSTEP.hex()},\n"
         f"    .order = {method.ORDER}, .gamma = {gamma.hex()}, .fractions = FRACTIONS_,\n"
-        f"    .stability_tolerance = {float(STABILITY_TOLERANCE).hex()}}};\n")
+        f"    .stability_tolerance = {float(STABILITY_TOLERANCE).hex()},\n"
+        f"    .track_radius = {scan.track_radius.hex()},\n"
+        f"    .has_zero = {int(scan.has_zero)}, .pole_tolerance = {POLE_TOLERANCE.hex()},\n"
+        f"    .pole_safety = {POLE_SAFETY.hex()}}};\n")
     out.append(f'const char WSN_GUID[] = "{guid}";')
     names = ", ".join(f'"{v.name}"' for v in VARIABLES)
     out.append(f"const char *const WSN_VARIABLE_NAMES[WSN_VARIABLE_COUNT] = {{{names}}};")
@@ -163,7 +172,12 @@ def build_native_fmu(out_dir: str | Path = ".", *, model_file: str | Path | None
             resources = str(tmp / "res")
         lin = build_simulation(values, resources).model
         nm = native_model(lin, build_constants(lin, values))
-        data = data_source(nm, "{00000000-0000-0000-0000-000000000000}")
+        scan = pole_scan(nm)
+        if scan.candidates > MAX_CANDIDATES:
+            raise FmuBuildError([f"{scan.candidates} poles lie within {scan.track_radius:.4g} 1/s "
+                                 f"at some operating point; the runtime tracks {MAX_CANDIDATES}"],
+                                "native FMU build")
+        data = data_source(nm, scan, "{00000000-0000-0000-0000-000000000000}")
         guid = "{" + str(uuid.UUID(hashlib.sha256(data.encode()).hexdigest()[:32])) + "}"
         src = tmp / "sources"
         src.mkdir()
@@ -171,7 +185,7 @@ def build_native_fmu(out_dir: str | Path = ".", *, model_file: str | Path | None
             shutil.copyfile(c_source_dir() / f, src / f)
         for f in FMI_HEADERS:
             shutil.copyfile(fmi_headers_dir() / f, src / f)
-        (src / DATA_SOURCE).write_text(data_source(nm, guid), encoding="utf-8")
+        (src / DATA_SOURCE).write_text(data_source(nm, scan, guid), encoding="utf-8")
         compile_binary(src, tmp / f"{MODEL_IDENTIFIER}.so")
         xml = model_description(nm, guid, MODEL_IDENTIFIER, SOURCES + (DATA_SOURCE,))
         fmu = out_dir / f"{MODEL_IDENTIFIER}.fmu"

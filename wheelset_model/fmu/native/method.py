@@ -28,8 +28,8 @@ import numpy as np
 
 #: Order k of the approximation.
 ORDER = 5
-#: Largest substep [s] (h = 1 ms takes 4 substeps).
-MAX_SUBSTEP = 2.5e-4
+#: Largest substep [s] (h = 1 ms takes 3 substeps).
+MAX_SUBSTEP = 3.4e-4
 
 
 def laguerre_roots(k: int) -> np.ndarray:

@@ -191,6 +191,12 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
         return fmi2Error;
     }
     wsn_ensure_model(c);
+    /* the poles of the start point, and the tracking of those that can reach the axis: set-up,
+     * so that no step pays for a full eigen-solution */
+    if (wsn_poles(c->md, &c->w) != 0) {
+        wsn_log(c, fmi2Error, "initialisation failed: the eigenvalue iteration did not converge");
+        return fmi2Error;
+    }
     return fmi2OK;
 }
 

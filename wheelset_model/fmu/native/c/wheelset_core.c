@@ -7,13 +7,6 @@
 
 #define WSN_PI 3.14159265358979323846
 
-/* The dense kernels also run as AVX2 clones where the processor has them (GCC on x86-64 Linux:
- * chosen once, when the library is loaded); the results agree to round-off. */
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
-#define WSN_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define WSN_CLONES
-#endif
 
 /* ---- adhesion law, eqs 20-21 and the slope of eq 26 (rail.adhesion) ---------------------- */
 
@@ -36,7 +29,8 @@ size_t wsn_work_bytes(const wsn_model *md)
     size_t m = (size_t)md->m, n = 2 * m;
     size_t doubles = 3 * m * m + WSN_OUTPUTS * n + 6 * (n + WSN_INPUTS) + n * n + 2 * n
                      + n * (n + WSN_INPUTS);
-    return doubles * sizeof(double) + m * sizeof(int);
+    size_t complexes = m * m + (size_t)WSN_MAX_CANDIDATES * 10 * m;
+    return doubles * sizeof(double) + complexes * sizeof(double _Complex) + 2 * m * sizeof(int);
 }
 
 void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
@@ -57,7 +51,17 @@ void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
     w->A = p; p += n * n;
     w->wr = p; p += n;
     w->wi = p; p += n;
-    w->piv = (int *)p;
+    w->pq = p;
+    p += 2 * m * m;
+    double _Complex *z = (double _Complex *)p;
+    for (int k = 0; k < WSN_MAX_CANDIDATES; k++) {
+        w->cand[k].v = z;
+        w->cand[k].w = z + m;
+        w->cand[k].Pv = z + 2 * m;
+        z += 10 * m;
+    }
+    w->piv = (int *)z;
+    w->pq_piv = w->piv + m;
 }
 
 /* ---- the model at an operating point ----------------------------------------------------------
@@ -110,6 +114,7 @@ void wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double r
     w->rho = rho;
     w->valid = 1;
     w->h_lu = 0.0;
+    w->poles_valid = 0;
     w->cache_cols = 0;
     w->poles_valid = 0;
     w->serial++;
@@ -137,7 +142,7 @@ WSN_CLONES static void colsum(const double *cols, const double *x, size_t ncols,
 }
 
 /* LU with partial pivoting of a column-major m x m matrix (a(i, j) = a[j m + i]). */
-static int lu_factor(double *a, int *piv, size_t m)
+WSN_CLONES static int lu_factor(double *a, int *piv, size_t m)
 {
     for (size_t k = 0; k < m; k++) {
         double *ck = a + k * m;
@@ -303,35 +308,3 @@ void wsn_outputs(const wsn_model *md, const wsn_work *w, const double *x, double
         y[k] += w->y0[k];
 }
 
-/* ---- poles: eigenvalues of A = [[-M^-1 B, -M^-1 K], [I, 0]] ------------------------------------ */
-
-int wsn_poles(const wsn_model *md, wsn_work *w)
-{
-    if (w->poles_valid)
-        return 0;
-    size_t m = (size_t)md->m, n = 2 * m;
-    double *A = w->A;
-    const double *B = w->BK, *K = w->BK + m * m;
-    memset(A, 0, n * n * sizeof(double));
-    for (size_t i = 0; i < m; i++) {
-        for (size_t j = 0; j < m; j++) {
-            A[i * n + j] = -B[j * m + i];
-            A[i * n + m + j] = -K[j * m + i];
-        }
-        A[(m + i) * n + i] = 1.0;
-    }
-    if (wsn_eigenvalues(A, (int)n, w->wr, w->wi) != 0)
-        return -1;
-    double mr = -INFINITY, big = 0.0;
-    for (size_t i = 0; i < n; i++) {
-        if (w->wr[i] > mr)
-            mr = w->wr[i];
-        double a = hypot(w->wr[i], w->wi[i]);
-        if (a > big)
-            big = a;
-    }
-    w->max_real = mr;
-    w->stable = mr <= md->stability_tolerance * (big > 1.0 ? big : 1.0);
-    w->poles_valid = 1;
-    return 0;
-}

@@ -15,6 +15,14 @@ typedef struct {
     double a, b, c, rho;
 } wsn_law;
 
+/* The dense kernels also run as AVX2 clones where the processor has them (GCC on x86-64 Linux:
+ * chosen once, when the library is loaded); the results agree to round-off. */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define WSN_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define WSN_CLONES
+#endif
+
 /* The reduced model q'' + B(p) q' + K(p) q = F u (docs/fmu.md, "The native FMU").
  * Coordinates with M = I; the B and K pieces column-major (m x m), the rest row-major. */
 typedef struct {
@@ -34,7 +42,22 @@ typedef struct {
     double gamma;           /* its pole 1/gamma */
     const double *fractions;/* c_1..c_k: R(z) = sum_j c_j (1 - gamma z)^-j */
     double stability_tolerance;
+    double track_radius;    /* poles within this |lambda| are tracked [1/s] */
+    int has_zero;           /* the model has that zero pole at every operating point */
+    double pole_tolerance;  /* bound on a tracked pole's error where it matters [1/s] */
+    double pole_safety;     /* factor on the first-order residual bound */
 } wsn_model;
+
+#define WSN_MAX_CANDIDATES 32 /* poles tracked for max_pole_real */
+
+/* A tracked pole: value, right and left vectors of the quadratic eigenproblem, and the
+ * products of the model's pieces with them (wheelset_poles.c). */
+typedef struct {
+    double _Complex lam;
+    double _Complex *v, *w, *Pv; /* m, m, 8m */
+    double _Complex s[8], sI;
+    double vnorm, wnorm, err;
+} wsn_pole;
 
 /* Per-instance workspace, sized for the model once (wsn_work_size). */
 typedef struct {
@@ -53,9 +76,13 @@ typedef struct {
     unsigned cache_serial;  /* model (serial) and step the columns of phi belong to */
     double cache_h;
     size_t cache_cols;      /* columns formed so far */
-    int poles_valid;
-    double max_real;
+    int poles_valid, tracked, ncand;
+    double max_real, radius;  /* largest real part, spectral radius (at full_serial) */
+    unsigned full_serial;
     int stable;
+    wsn_pole cand[WSN_MAX_CANDIDATES];
+    double *pq;               /* m x m complex LU: real parts, then imaginary parts */
+    int *pq_piv;
     double *A;              /* 2m x 2m for the eigenvalues */
     double *wr, *wi;        /* 2m */
 } wsn_work;

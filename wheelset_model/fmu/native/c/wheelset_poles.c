@@ -1,0 +1,360 @@
+/* max_pole_real and stable at every new operating point, without an eigen-solution per step.
+ *
+ * The poles that can reach the imaginary axis are few and low (|lambda| <= R_track, checked on
+ * a grid of operating points when the FMU is built).  Once, all eigenvalues are computed
+ * (wheelset_eigen.c); each candidate pole with |lambda| <= R_track gets its right and left
+ * vectors of the quadratic eigenproblem Q(l) = l^2 I + l B + K by inverse iteration, and the
+ * products of the model's pieces with them.  At a new operating point each candidate's
+ * two-sided Rayleigh functional (a root of w^H Q(l) v = 0, O(pieces) work) and a residual bound
+ * kappa |Q(rho) v| / |v| follow from those products; a candidate whose bound matters for the
+ * outputs (it could be the largest real part) and exceeds the tolerance is refined by inverse
+ * iteration at the current point.  docs/fmu.md, "The native FMU". */
+#include "wheelset_core.h"
+
+#include <complex.h>
+#include <math.h>
+#include <string.h>
+
+typedef double complex cplx;
+
+#define NB 5 /* B pieces: B0, b11, 1/v, mu0, omega0 */
+#define NK 3 /* K pieces: K0, mu0, omega0^2 */
+
+static void coefficients(const wsn_model *md, const wsn_work *w, double tb[NB], double tk[NK])
+{
+    double omega0 = md->spin_per_speed * w->v;
+    tb[0] = 1.0;
+    tb[1] = w->b11;
+    tb[2] = 1.0 / w->v;
+    tb[3] = w->mu0;
+    tb[4] = omega0;
+    tk[0] = 1.0;
+    tk[1] = w->mu0;
+    tk[2] = omega0 * omega0;
+}
+
+static const double *piece(const wsn_model *md, int j)
+{
+    const double *p[NB + NK] = {md->B0, md->B_b11, md->B_lat, md->B_N, md->B_G,
+                                md->K0, md->K_N, md->K_spin};
+    return p[j];
+}
+
+/* y = X v for a real column-major m x m X and complex v; yh = w^H X (as a column) */
+static void cmatvec(const double *X, const cplx *v, cplx *y, size_t m)
+{
+    for (size_t i = 0; i < m; i++)
+        y[i] = 0.0;
+    for (size_t j = 0; j < m; j++) {
+        const double *c = X + j * m;
+        cplx vj = v[j];
+        for (size_t i = 0; i < m; i++)
+            y[i] += c[i] * vj;
+    }
+}
+
+static cplx cdot(const cplx *a, const cplx *b, size_t m) /* a^H b */
+{
+    cplx s = 0.0;
+    for (size_t i = 0; i < m; i++)
+        s += conj(a[i]) * b[i];
+    return s;
+}
+
+static double cnorm(const cplx *a, size_t m)
+{
+    double s = 0.0;
+    for (size_t i = 0; i < m; i++)
+        s += creal(a[i]) * creal(a[i]) + cimag(a[i]) * cimag(a[i]);
+    return sqrt(s);
+}
+
+/* ---- complex LU of Q(l) = l^2 I + l B + K (column-major; real and imaginary parts apart, so
+ * the updates are plain real loops) ------------------------------------------------------------------ */
+
+WSN_CLONES static int q_factor(const wsn_model *md, wsn_work *w, cplx l)
+{
+    size_t m = (size_t)md->m;
+    double *ar = w->pq, *ai = w->pq + m * m, lr = creal(l), li = cimag(l);
+    const double *B = w->BK, *K = w->BK + m * m;
+    for (size_t i = 0; i < m * m; i++) {
+        ar[i] = lr * B[i] + K[i];
+        ai[i] = li * B[i];
+    }
+    for (size_t i = 0; i < m; i++) {
+        ar[i * m + i] += lr * lr - li * li;
+        ai[i * m + i] += 2.0 * lr * li;
+    }
+    for (size_t k = 0; k < m; k++) {
+        double *kr = ar + k * m, *ki = ai + k * m;
+        size_t p = k;
+        for (size_t i = k + 1; i < m; i++)
+            if (fabs(kr[i]) + fabs(ki[i]) > fabs(kr[p]) + fabs(ki[p]))
+                p = i;
+        w->pq_piv[k] = (int)p;
+        if (p != k)
+            for (size_t j = 0; j < m; j++) {
+                double t = ar[j * m + k];
+                ar[j * m + k] = ar[j * m + p];
+                ar[j * m + p] = t;
+                t = ai[j * m + k];
+                ai[j * m + k] = ai[j * m + p];
+                ai[j * m + p] = t;
+            }
+        if (kr[k] == 0.0 && ki[k] == 0.0) /* singular at an exact eigenvalue: nudge the pivot */
+            kr[k] = 1e-300;
+        double d = kr[k] * kr[k] + ki[k] * ki[k], ir = kr[k] / d, ii = -ki[k] / d;
+        for (size_t i = k + 1; i < m; i++) {
+            double xr = kr[i], xi = ki[i];
+            kr[i] = xr * ir - xi * ii;
+            ki[i] = xr * ii + xi * ir;
+        }
+        for (size_t j = k + 1; j < m; j++) {
+            double *jr = ar + j * m, *ji = ai + j * m, fr = jr[k], fi = ji[k];
+            if (fr != 0.0 || fi != 0.0)
+                for (size_t i = k + 1; i < m; i++) {
+                    double xr = kr[i], xi = ki[i];
+                    jr[i] -= xr * fr - xi * fi;
+                    ji[i] -= xr * fi + xi * fr;
+                }
+        }
+    }
+    return 0;
+}
+
+static cplx q_at(const wsn_work *w, size_t m, size_t i, size_t j)
+{
+    return w->pq[j * m + i] + I * w->pq[m * m + j * m + i];
+}
+
+/* b <- Q^{-1} b (trans = 0) or Q^{-H} b (trans = 1) with the factors of q_factor */
+static void q_solve(const wsn_model *md, const wsn_work *w, cplx *b, int trans)
+{
+    size_t m = (size_t)md->m;
+    const int *piv = w->pq_piv;
+    if (!trans) {
+        for (size_t k = 0; k < m; k++) {
+            size_t p = (size_t)piv[k];
+            cplx t = b[k];
+            b[k] = b[p];
+            b[p] = t;
+        }
+        for (size_t j = 0; j < m; j++)
+            for (size_t i = j + 1; i < m; i++)
+                b[i] -= q_at(w, m, i, j) * b[j];
+        for (size_t j = m; j-- > 0;) {
+            b[j] /= q_at(w, m, j, j);
+            for (size_t i = 0; i < j; i++)
+                b[i] -= q_at(w, m, i, j) * b[j];
+        }
+        return;
+    }
+    /* Q^H = U^H L^H P: solve U^H y = b, L^H z = y, then undo the row exchanges */
+    for (size_t i = 0; i < m; i++) {
+        cplx s = b[i];
+        for (size_t k = 0; k < i; k++)
+            s -= conj(q_at(w, m, k, i)) * b[k];
+        b[i] = s / conj(q_at(w, m, i, i));
+    }
+    for (size_t i = m; i-- > 0;) {
+        cplx s = b[i];
+        for (size_t k = i + 1; k < m; k++)
+            s -= conj(q_at(w, m, k, i)) * b[k];
+        b[i] = s;
+    }
+    for (size_t k = m; k-- > 0;) {
+        size_t p = (size_t)piv[k];
+        cplx t = b[k];
+        b[k] = b[p];
+        b[p] = t;
+    }
+}
+
+/* ---- one candidate ----------------------------------------------------------------------------- */
+
+/* Products of every piece with the candidate's vectors: Pv[j] = X_j v, s[j] = w^H X_j v. */
+static void candidate_products(const wsn_model *md, wsn_work *w, wsn_pole *c)
+{
+    size_t m = (size_t)md->m;
+    for (int j = 0; j < NB + NK; j++) {
+        cplx *Pv = c->Pv + (size_t)j * m;
+        cmatvec(piece(md, j), c->v, Pv, m);
+        c->s[j] = cdot(c->w, Pv, m);
+    }
+    c->sI = cdot(c->w, c->v, m);
+    c->vnorm = cnorm(c->v, m);
+    c->wnorm = cnorm(c->w, m);
+    (void)w;
+}
+
+/* Rayleigh functional at the current point (root of a l^2 + b l + c nearest the last value) and
+ * the residual bound kappa |Q(rho) v| / |v|. */
+static void candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
+{
+    size_t m = (size_t)md->m;
+    double tb[NB], tk[NK];
+    coefficients(md, w, tb, tk);
+    cplx a = c->sI, b = 0.0, q = 0.0;
+    for (int j = 0; j < NB; j++)
+        b += tb[j] * c->s[j];
+    for (int j = 0; j < NK; j++)
+        q += tk[j] * c->s[NB + j];
+    cplx disc = csqrt(b * b - 4.0 * a * q);
+    cplx r1 = (-b + disc) / (2.0 * a), r2 = (-b - disc) / (2.0 * a);
+    cplx rho = cabs(r1 - c->lam) <= cabs(r2 - c->lam) ? r1 : r2;
+    double res = 0.0;
+    for (size_t i = 0; i < m; i++) {
+        cplx r = rho * rho * c->v[i];
+        for (int j = 0; j < NB; j++)
+            r += rho * tb[j] * c->Pv[(size_t)j * m + i];
+        for (int j = 0; j < NK; j++)
+            r += tk[j] * c->Pv[(size_t)(NB + j) * m + i];
+        res += creal(r) * creal(r) + cimag(r) * cimag(r);
+    }
+    cplx d = 2.0 * rho * a + b; /* w^H Q'(rho) v */
+    c->lam = rho;
+    c->err = md->pole_safety * c->wnorm * sqrt(res) / (cabs(d) > 0 ? cabs(d) : 1e-300);
+}
+
+/* Inverse iteration at the current point from the candidate's vectors and value. */
+static void candidate_refine(const wsn_model *md, wsn_work *w, wsn_pole *c, int iterations)
+{
+    size_t m = (size_t)md->m;
+    for (int it = 0; it < iterations; it++) {
+        q_factor(md, w, c->lam);
+        q_solve(md, w, c->v, 0);
+        q_solve(md, w, c->w, 1);
+        double nv = cnorm(c->v, m), nw = cnorm(c->w, m);
+        for (size_t i = 0; i < m; i++) {
+            c->v[i] /= nv;
+            c->w[i] /= nw;
+        }
+        candidate_products(md, w, c);
+        candidate_update(md, w, c);
+        if (c->err <= md->pole_tolerance)
+            break;
+    }
+}
+
+/* ---- all poles ------------------------------------------------------------------------------- */
+
+static int full_solution(const wsn_model *md, wsn_work *w);
+
+/* The candidates from a full eigen-solution at the current point. */
+static int track_from_scratch(const wsn_model *md, wsn_work *w)
+{
+    size_t m = (size_t)md->m, n = 2 * m;
+    if (full_solution(md, w) != 0)
+        return -1;
+    size_t zero = n; /* the free rotation's zero pole: the eigenvalue nearest 0 */
+    if (md->has_zero)
+        for (size_t i = 0, first = 1; i < n; i++)
+            if (first || hypot(w->wr[i], w->wi[i]) < hypot(w->wr[zero], w->wi[zero])) {
+                zero = i;
+                first = 0;
+            }
+    w->ncand = 0;
+    for (size_t i = 0; i < n && w->ncand < WSN_MAX_CANDIDATES; i++) {
+        cplx l = w->wr[i] + I * w->wi[i];
+        if (w->wi[i] < 0.0 || cabs(l) > md->track_radius || i == zero)
+            continue;
+        wsn_pole *c = &w->cand[w->ncand++];
+        for (size_t k = 0; k < m; k++) { /* a start vector with every component */
+            c->v[k] = 1.0 + 0.1 * (double)k + 0.01 * I * (double)(k % 7);
+            c->w[k] = 1.0 - 0.05 * (double)k + 0.02 * I * (double)(k % 5);
+        }
+        c->lam = l * (1.0 + 1e-10) + 1e-10;
+        candidate_refine(md, w, c, 4);
+    }
+    w->tracked = 1;
+    return 0;
+}
+
+/* Every eigenvalue of A = [[-B, -K], [I, 0]] (exact, O(n^3)); w->max_real, w->radius. */
+static int full_solution(const wsn_model *md, wsn_work *w)
+{
+    size_t m = (size_t)md->m, n = 2 * m;
+    double *A = w->A;
+    const double *B = w->BK, *K = w->BK + m * m;
+    memset(A, 0, n * n * sizeof(double));
+    for (size_t i = 0; i < m; i++) {
+        for (size_t j = 0; j < m; j++) {
+            A[i * n + j] = -B[j * m + i];
+            A[i * n + m + j] = -K[j * m + i];
+        }
+        A[(m + i) * n + i] = 1.0;
+    }
+    if (wsn_eigenvalues(A, (int)n, w->wr, w->wi) != 0)
+        return -1;
+    double mr = -INFINITY, big = 0.0;
+    for (size_t i = 0; i < n; i++) {
+        if (w->wr[i] > mr)
+            mr = w->wr[i];
+        double a = hypot(w->wr[i], w->wi[i]);
+        if (a > big)
+            big = a;
+    }
+    w->max_real = mr;
+    w->radius = big;
+    w->full_serial = w->serial;
+    return 0;
+}
+
+static double stability_threshold(const wsn_model *md, double radius)
+{
+    return md->stability_tolerance * (radius > 1.0 ? radius : 1.0);
+}
+
+/* The largest real part from the candidates, refining those that could be it. 0: done,
+ * -1: a candidate did not converge (the caller falls back to the full solution). */
+static int tracked_maximum(const wsn_model *md, wsn_work *w, double *mr)
+{
+    for (int i = 0; i < w->ncand; i++)
+        candidate_update(md, w, &w->cand[i]);
+    double floor = md->has_zero ? 0.0 : -INFINITY, lower = floor;
+    for (int i = 0; i < w->ncand; i++)
+        if (creal(w->cand[i].lam) - w->cand[i].err > lower)
+            lower = creal(w->cand[i].lam) - w->cand[i].err;
+    double best = floor;
+    for (int i = 0; i < w->ncand; i++) {
+        wsn_pole *c = &w->cand[i];
+        if (creal(c->lam) + c->err >= lower && c->err > md->pole_tolerance) {
+            candidate_refine(md, w, c, 3);
+            if (creal(c->lam) + c->err >= lower && c->err > md->pole_tolerance)
+                return -1; /* it may decide the maximum and is not known well enough */
+        }
+        if (creal(c->lam) + c->err >= lower && creal(c->lam) > best)
+            best = creal(c->lam);
+    }
+    *mr = best;
+    return 0;
+}
+
+int wsn_poles(const wsn_model *md, wsn_work *w)
+{
+    if (w->poles_valid)
+        return 0;
+    double mr;
+    if (!w->tracked) {
+        if (track_from_scratch(md, w) != 0)
+            return -1;
+        mr = w->max_real;
+    } else if (tracked_maximum(md, w, &mr) != 0) {
+        if (track_from_scratch(md, w) != 0)
+            return -1;
+        mr = w->max_real;
+    }
+    /* stable: no pole beyond the tolerance of eq 32's check; the band between 0 and the
+     * threshold needs the spectral radius at this point */
+    if (mr > 0.0 && mr <= 2.0 * stability_threshold(md, w->radius) && w->full_serial != w->serial) {
+        if (full_solution(md, w) != 0)
+            return -1;
+        mr = w->max_real;
+    }
+    if (md->has_zero && w->full_serial != w->serial && mr < 0.0)
+        mr = 0.0;
+    w->max_real = mr;
+    w->stable = mr <= stability_threshold(md, w->radius);
+    w->poles_valid = 1;
+    return 0;
+}
