@@ -1,6 +1,7 @@
 """Build WheelsetRail.fmu from ``fmu_src/wheelset_rail.py`` and validate it.
 
 usage: python build_scripts/build_fmu.py [--model FILE] [--out DIR]
+                                        [--runtime python|native] [--preset paper|full] [--modes N]
 
 The same as ``wheelset build-fmu`` (which it runs), usable from a source tree without
 installing. Exit status 0 when the FMU was written and passes
@@ -21,6 +22,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", metavar="FILE", help="model file (TOML) to embed; default: the "
                    "packaged paper wheelset")
     p.add_argument("--out", metavar="DIR", default=".", help="output folder (default: .)")
+    p.add_argument("--runtime", choices=("python", "native"), default="python",
+                   help="python (default): WheelsetRail.fmu; native: WheelsetRailNative.fmu")
+    p.add_argument("--preset", choices=("paper", "full"), help="native only: the preset built in")
+    p.add_argument("--modes", type=int, help="native only: modes of the reduction basis")
     return p
 
 
@@ -29,7 +34,10 @@ def main(argv: list[str] | None = None) -> int:
     sys.path.insert(0, str(ROOT))  # run from a source tree without installing
     from wheelset_model.cli.main import main as wheelset
 
-    argv = ["build-fmu", "--out", args.out] + (["--model", args.model] if args.model else [])
+    argv = ["build-fmu", "--out", args.out, "--runtime", args.runtime]
+    argv += ["--model", args.model] if args.model else []
+    argv += ["--preset", args.preset] if args.preset else []
+    argv += ["--modes", str(args.modes)] if args.modes is not None else []
     return wheelset(argv)
 
 

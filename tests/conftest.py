@@ -51,6 +51,19 @@ def wheelset_fmu(tmp_path_factory):
     return build_fmu(slave, tmp_path_factory.mktemp("fmu"))
 
 
+@pytest.fixture(scope="session")
+def native_fmus(tmp_path_factory):
+    """WheelsetRailNative.fmu of both presets, built once for the session: {preset: path}."""
+    import shutil
+
+    if shutil.which(os.environ.get("CC", "cc")) is None:
+        pytest.skip("no C compiler on this system")
+    from wheelset_model.fmu.native import build_native_fmu
+
+    return {p: build_native_fmu(tmp_path_factory.mktemp(f"native_{p}"), preset=p)
+            for p in ("full", "paper")}
+
+
 # -- a compiled FMI host ----------------------------------------------------------------------
 
 class CHost:

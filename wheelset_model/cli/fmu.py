@@ -11,9 +11,21 @@ from wheelset_model.errors import WheelsetError
 
 
 def cmd_build_fmu(args) -> int:
-    from wheelset_model.fmu import build_fmu, slave_source, validate
+    from wheelset_model.fmu import validate
 
-    fmu = build_fmu(slave_source(), output_dir(args.out), model_file=args.model)
+    if args.runtime == "native":
+        from wheelset_model.fmu.native import build_native_fmu
+
+        fmu = build_native_fmu(output_dir(args.out), model_file=args.model, preset=args.preset,
+                               modes=args.modes, check=False)
+    else:
+        from wheelset_model.fmu import build_fmu, slave_source
+
+        if args.preset is not None or args.modes is not None:
+            raise WheelsetError(["--preset and --modes fix the model of the native FMU "
+                                 "(--runtime native); the Python FMU takes them as parameters "
+                                 "'preset' and 'modes' at run time"], "build-fmu")
+        fmu = build_fmu(slave_source(), output_dir(args.out), model_file=args.model)
     problems = validate(fmu)
     print(fmu)
     print("validation: " + ("no problems" if not problems else f"{len(problems)} problem(s)"))
@@ -48,6 +60,14 @@ def register(sub, common) -> dict:
     b = sub.add_parser("build-fmu", help="build and validate WheelsetRail.fmu (FMI 2.0 co-simulation)")
     b.add_argument("--model", metavar="FILE", help="model file (TOML) to embed; default: the paper wheelset")
     b.add_argument("--out", metavar="DIR", default=".", help="output folder (default: current)")
+    b.add_argument("--runtime", choices=("python", "native"), default="python",
+                   help="python (default): WheelsetRail.fmu, pythonfmu, every parameter live, bound "
+                   "to this Python environment; native: WheelsetRailNative.fmu, a C runtime that "
+                   "needs nothing but the C library (docs/fmu.md, 'Which FMU')")
+    b.add_argument("--preset", choices=("paper", "full"), default=None,
+                   help="native only: the contact/damping preset built in (default full)")
+    b.add_argument("--modes", type=int, default=None,
+                   help="native only: undamped modes of the reduction basis (default 16)")
     b.set_defaults(func=cmd_build_fmu)
     p = sub.add_parser("fmu-poles", help="poles identified from an FMU beside the direct ones")
     p.add_argument("fmu", metavar="FMU", help="WheelsetRail.fmu")

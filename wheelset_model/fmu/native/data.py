@@ -240,27 +240,33 @@ class PoleScan:
         Twice the largest |λ| [1/s] of any pole with Re λ > :data:`NEAR_AXIS` on the grid: the
         native runtime tracks every pole inside it.
     candidates : int
-        Most poles (upper half-plane and real, without the zero) inside that radius at a point.
+        Most poles (without the zero) inside that radius at a point.
     has_zero : bool
         Every point has the free rotation's zero pole: K(p) has a null vector (smallest
         singular value below :data:`SINGULAR` of the largest), so A(p) has λ = 0 exactly;
         numerically it shows as |λ| up to about 3e-5 1/s where the model is stiffest.
+    zero_vector : ndarray (m,)
+        That null vector (unit; the same at every point, checked), zeros without it.
     """
 
     track_radius: float
     candidates: int
     has_zero: bool
+    zero_vector: np.ndarray
 
 
 def pole_scan(nm: NativeModel) -> PoleScan:
     """Eigenvalues of ``nm`` over :data:`SCAN_SLIPS` × :data:`SCAN_SPEEDS_KMH`."""
     near, tables = 0.0, []
     has_zero = True
+    z0 = np.linalg.svd(nm.system(0.009, 11.0)[2])[2][-1]
     for v_kmh in SCAN_SPEEDS_KMH:
         for s0 in SCAN_SLIPS:
             v = v_kmh / KMH_PER_MS
-            sv = np.linalg.svd(nm.system(float(s0), v)[2], compute_uv=False)
-            singular = bool(sv[-1] < SINGULAR * sv[0])
+            K = nm.system(float(s0), v)[2]
+            sv = np.linalg.svd(K, compute_uv=False)
+            singular = bool(sv[-1] < SINGULAR * sv[0]
+                            and np.linalg.norm(K @ z0) < SINGULAR * sv[0])
             has_zero &= singular
             lam = np.linalg.eigvals(nm.state_matrix(float(s0), v))
             if singular:
@@ -270,5 +276,5 @@ def pole_scan(nm: NativeModel) -> PoleScan:
             if close.size:
                 near = max(near, float(np.abs(close).max()))
     radius = 2.0 * max(near, 1.0)
-    count = max(int(np.sum((np.abs(lam) <= radius) & (lam.imag >= 0))) for lam in tables)
-    return PoleScan(radius, count, has_zero)
+    count = max(int(np.sum(np.abs(lam) <= radius)) for lam in tables)
+    return PoleScan(radius, count, has_zero, z0 if has_zero else np.zeros(nm.m))

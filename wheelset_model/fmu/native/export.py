@@ -45,6 +45,11 @@ FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 #: on its first-order residual bound (docs/fmu.md).
 POLE_TOLERANCE = 1e-7
 POLE_SAFETY = 10.0
+#: A pole nearer 0 than this [1/s] is tracked beside the free rotation's zero pole (which is
+#: otherwise left out of the tracking: it is 0 at every operating point).
+ZERO_SEPARATION = 1e-2
+#: Two tracked poles nearer than this (relative) are one pole whose partner was lost.
+DUPLICATE_TOLERANCE = 1e-9
 #: Most poles the runtime tracks (WSN_MAX_CANDIDATES in wheelset_core.h).
 MAX_CANDIDATES = 32
 CFLAGS = ("-std=c99", "-O3", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror")
@@ -75,6 +80,8 @@ def data_source(nm: NativeModel, scan: PoleScan, guid: str) -> str:
     cols = {"B0_": nm.B0, "B_B11_": nm.B_b11, "B_LAT_": nm.B_lat, "B_N_": nm.B_N, "B_G_": nm.B_G,
             "K0_": nm.K0, "K_N_": nm.K_N, "K_SPIN_": nm.K_spin}
     arrays = {k: v.T for k, v in cols.items()}
+    Bz0 = np.array([X @ scan.zero_vector for X in (nm.B0, nm.B_b11, nm.B_lat, nm.B_N, nm.B_G)])
+    arrays.update({"Z0_": scan.zero_vector, "BZ0_": Bz0})
     arrays.update({"F_": nm.F, "C_FIXED_": nm.C_fixed, "C_KIN_": nm.C_kin, "C_CREEP_": nm.C_creep,
                    "C_NORMAL_": nm.C_normal,
                    "FRACTIONS_": method.partial_fractions(method.ORDER, gamma)})
@@ -93,7 +100,9 @@ def data_source(nm: NativeModel, scan: PoleScan, guid: str) -> str:
         f"    .order = {method.ORDER}, .gamma = {gamma.hex()}, .fractions = FRACTIONS_,\n"
         f"    .stability_tolerance = {float(STABILITY_TOLERANCE).hex()},\n"
         f"    .track_radius = {scan.track_radius.hex()},\n"
-        f"    .has_zero = {int(scan.has_zero)}, .pole_tolerance = {POLE_TOLERANCE.hex()},\n"
+        f"    .has_zero = {int(scan.has_zero)}, .zero_separation = {ZERO_SEPARATION.hex()},\n"
+        f"    .duplicate_tolerance = {DUPLICATE_TOLERANCE.hex()}, .z0 = Z0_, .Bz0 = BZ0_,\n"
+        f"    .pole_tolerance = {POLE_TOLERANCE.hex()},\n"
         f"    .pole_safety = {POLE_SAFETY.hex()}}};\n")
     out.append(f'const char WSN_GUID[] = "{guid}";')
     names = ", ".join(f'"{v.name}"' for v in VARIABLES)
@@ -136,7 +145,8 @@ def compile_binary(src: Path, out: Path, cc: str | None = None) -> None:
 
 
 def build_native_fmu(out_dir: str | Path = ".", *, model_file: str | Path | None = None,
-                     preset: str = "full", modes: int = 16, check: bool = True) -> Path:
+                     preset: str | None = "full", modes: int | None = 16,
+                     check: bool = True) -> Path:
     """Write ``out_dir/WheelsetRailNative.fmu`` and return its path.
 
     Parameters
@@ -160,7 +170,8 @@ def build_native_fmu(out_dir: str | Path = ".", *, model_file: str | Path | None
     FmuBuildError
         Compiler missing or failing, or the FMU not valid.
     """
-    values = dict(defaults(), preset=preset, modes=modes, discretisation="exact")
+    values = dict(defaults(), preset=preset or "full", modes=16 if modes is None else modes,
+                  discretisation="exact")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:

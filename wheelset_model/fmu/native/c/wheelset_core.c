@@ -53,6 +53,7 @@ void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
     w->wi = p; p += n;
     w->pq = p;
     p += 2 * m * m;
+
     double _Complex *z = (double _Complex *)p;
     for (int k = 0; k < WSN_MAX_CANDIDATES; k++) {
         w->cand[k].v = z;

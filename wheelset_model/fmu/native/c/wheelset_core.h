@@ -43,7 +43,11 @@ typedef struct {
     const double *fractions;/* c_1..c_k: R(z) = sum_j c_j (1 - gamma z)^-j */
     double stability_tolerance;
     double track_radius;    /* poles within this |lambda| are tracked [1/s] */
-    int has_zero;           /* the model has that zero pole at every operating point */
+    int has_zero;           /* the model has a zero pole (free rotation) at every point */
+    double zero_separation; /* another pole nearer 0 than this is tracked with it [1/s] */
+    double duplicate_tolerance; /* two candidates this close (relative) are one pole */
+    const double *z0;       /* unit null vector of K(p) (m; zeros without a zero pole) */
+    const double *Bz0;      /* B-pieces times z0 (5 x m, the order of the B pieces) */
     double pole_tolerance;  /* bound on a tracked pole's error where it matters [1/s] */
     double pole_safety;     /* factor on the first-order residual bound */
 } wsn_model;
@@ -55,7 +59,7 @@ typedef struct {
 typedef struct {
     double _Complex lam;
     double _Complex *v, *w, *Pv; /* m, m, 8m */
-    double _Complex s[8], sI;
+    double _Complex s[8], sI, zv, wz, wBz[5];
     double vnorm, wnorm, err;
 } wsn_pole;
 

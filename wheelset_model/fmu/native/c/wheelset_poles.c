@@ -4,11 +4,20 @@
  * a grid of operating points when the FMU is built).  Once, all eigenvalues are computed
  * (wheelset_eigen.c); each candidate pole with |lambda| <= R_track gets its right and left
  * vectors of the quadratic eigenproblem Q(l) = l^2 I + l B + K by inverse iteration, and the
- * products of the model's pieces with them.  At a new operating point each candidate's
+ * products of the model's pieces with them (both poles of a complex pair: where a pair meets
+ * the real axis it becomes two real poles, and two real poles that meet become a pair; a
+ * pole whose vector is lost so shows as two candidates on one value, and the tracking starts
+ * again from a full eigen-solution, which also gives that step's answer).  At a new operating point each candidate's
  * two-sided Rayleigh functional (a root of w^H Q(l) v = 0, O(pieces) work) and a residual bound
  * kappa |Q(rho) v| / |v| follow from those products; a candidate whose bound matters for the
  * outputs (it could be the largest real part) and exceeds the tolerance is refined by inverse
- * iteration at the current point.  docs/fmu.md, "The native FMU". */
+ * iteration at the current point.  docs/fmu.md, "The native FMU".
+ *
+ * The free rotation's zero pole (K z0 = 0 at every operating point, z0 = md->z0) is deflated:
+ * the candidates are eigenpairs of Q~(l) = Q(l) (P + z0 z0^T / l), P = I - z0 z0^T,
+ *   Q~(l) = Q(l) + (1 - l) (B z0) z0^T + l (1 - l) z0 z0^T,   det Q~ = det Q / l,
+ * whose eigenvalues are the poles without that zero, so a pole crossing the axis cannot be
+ * captured by it.  Q~'s vector u and Q's vector v: u = (P + l z0 z0^T) v. */
 #include "wheelset_core.h"
 
 #include <complex.h>
@@ -84,6 +93,23 @@ WSN_CLONES static int q_factor(const wsn_model *md, wsn_work *w, cplx l)
     for (size_t i = 0; i < m; i++) {
         ar[i * m + i] += lr * lr - li * li;
         ai[i * m + i] += 2.0 * lr * li;
+    }
+    /* + (1 - l) (B z0) z0^T + l (1 - l) z0 z0^T (the deflated zero pole) */
+    double tb[NB], tk[NK];
+    coefficients(md, w, tb, tk);
+    cplx f1 = 1.0 - l, f2 = l * (1.0 - l);
+    for (size_t j = 0; j < m; j++) {
+        double zj = md->z0[j];
+        if (zj == 0.0)
+            continue;
+        for (size_t i = 0; i < m; i++) {
+            double bz = 0.0;
+            for (int k = 0; k < NB; k++)
+                bz += tb[k] * md->Bz0[(size_t)k * m + i];
+            cplx add = (f1 * bz + f2 * md->z0[i]) * zj;
+            ar[j * m + i] += creal(add);
+            ai[j * m + i] += cimag(add);
+        }
     }
     for (size_t k = 0; k < m; k++) {
         double *kr = ar + k * m, *ki = ai + k * m;
@@ -182,38 +208,58 @@ static void candidate_products(const wsn_model *md, wsn_work *w, wsn_pole *c)
         c->s[j] = cdot(c->w, Pv, m);
     }
     c->sI = cdot(c->w, c->v, m);
+    c->zv = 0.0;
+    c->wz = 0.0;
+    for (size_t i = 0; i < m; i++) {
+        c->zv += md->z0[i] * c->v[i];
+        c->wz += conj(c->w[i]) * md->z0[i];
+    }
+    for (int j = 0; j < NB; j++) {
+        const double *bz = md->Bz0 + (size_t)j * m;
+        c->wBz[j] = 0.0;
+        for (size_t i = 0; i < m; i++)
+            c->wBz[j] += conj(c->w[i]) * bz[i];
+    }
     c->vnorm = cnorm(c->v, m);
     c->wnorm = cnorm(c->w, m);
     (void)w;
 }
 
-/* Rayleigh functional at the current point (root of a l^2 + b l + c nearest the last value) and
- * the residual bound kappa |Q(rho) v| / |v|. */
+/* Rayleigh functional of Q~ at the current point (root of a l^2 + b l + c nearest the last
+ * value) and the residual bound kappa |Q~(rho) v| / |v|. */
 static void candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
 {
     size_t m = (size_t)md->m;
     double tb[NB], tk[NK];
     coefficients(md, w, tb, tk);
-    cplx a = c->sI, b = 0.0, q = 0.0;
-    for (int j = 0; j < NB; j++)
-        b += tb[j] * c->s[j];
+    cplx wBv = 0.0, wKv = 0.0, wBz = 0.0, zz = c->wz * c->zv;
+    for (int j = 0; j < NB; j++) {
+        wBv += tb[j] * c->s[j];
+        wBz += tb[j] * c->wBz[j];
+    }
     for (int j = 0; j < NK; j++)
-        q += tk[j] * c->s[NB + j];
+        wKv += tk[j] * c->s[NB + j];
+    cplx a = c->sI - zz, b = wBv - wBz * c->zv + zz, q = wKv + wBz * c->zv;
     cplx disc = csqrt(b * b - 4.0 * a * q);
     cplx r1 = (-b + disc) / (2.0 * a), r2 = (-b - disc) / (2.0 * a);
     cplx rho = cabs(r1 - c->lam) <= cabs(r2 - c->lam) ? r1 : r2;
     double res = 0.0;
     for (size_t i = 0; i < m; i++) {
-        cplx r = rho * rho * c->v[i];
-        for (int j = 0; j < NB; j++)
+        cplx r = rho * rho * c->v[i], bz = 0.0;
+        for (int j = 0; j < NB; j++) {
             r += rho * tb[j] * c->Pv[(size_t)j * m + i];
+            bz += tb[j] * md->Bz0[(size_t)j * m + i];
+        }
         for (int j = 0; j < NK; j++)
             r += tk[j] * c->Pv[(size_t)(NB + j) * m + i];
+        r += ((1.0 - rho) * bz + rho * (1.0 - rho) * md->z0[i]) * c->zv;
         res += creal(r) * creal(r) + cimag(r) * cimag(r);
     }
-    cplx d = 2.0 * rho * a + b; /* w^H Q'(rho) v */
+    cplx d = 2.0 * rho * a + b; /* w^H Q~'(rho) v */
     c->lam = rho;
     c->err = md->pole_safety * c->wnorm * sqrt(res) / (cabs(d) > 0 ? cabs(d) : 1e-300);
+    if (!isfinite(c->err) || !isfinite(creal(rho)) || !isfinite(cimag(rho)))
+        c->err = INFINITY;
 }
 
 /* Inverse iteration at the current point from the candidate's vectors and value. */
@@ -246,17 +292,23 @@ static int track_from_scratch(const wsn_model *md, wsn_work *w)
     size_t m = (size_t)md->m, n = 2 * m;
     if (full_solution(md, w) != 0)
         return -1;
-    size_t zero = n; /* the free rotation's zero pole: the eigenvalue nearest 0 */
-    if (md->has_zero)
-        for (size_t i = 0, first = 1; i < n; i++)
-            if (first || hypot(w->wr[i], w->wi[i]) < hypot(w->wr[zero], w->wi[zero])) {
-                zero = i;
-                first = 0;
-            }
+    /* the free rotation's zero pole: the eigenvalue nearest 0, left out unless another one
+     * is as near (a pole crossing the axis there): then both are tracked */
+    size_t zero = n, second = n;
+    for (size_t i = 0; md->has_zero && i < n; i++) {
+        double a = hypot(w->wr[i], w->wi[i]);
+        if (zero == n || a < hypot(w->wr[zero], w->wi[zero])) {
+            second = zero;
+            zero = i;
+        } else if (second == n || a < hypot(w->wr[second], w->wi[second]))
+            second = i;
+    }
+    if (second < n && hypot(w->wr[second], w->wi[second]) < md->zero_separation)
+        zero = n;
     w->ncand = 0;
     for (size_t i = 0; i < n && w->ncand < WSN_MAX_CANDIDATES; i++) {
         cplx l = w->wr[i] + I * w->wi[i];
-        if (w->wi[i] < 0.0 || cabs(l) > md->track_radius || i == zero)
+        if (cabs(l) > md->track_radius || i == zero)
             continue;
         wsn_pole *c = &w->cand[w->ncand++];
         for (size_t k = 0; k < m; k++) { /* a start vector with every component */
@@ -311,6 +363,14 @@ static int tracked_maximum(const wsn_model *md, wsn_work *w, double *mr)
 {
     for (int i = 0; i < w->ncand; i++)
         candidate_update(md, w, &w->cand[i]);
+    for (int i = 0; i < w->ncand; i++) { /* a pole lost: not finite, or two on one */
+        cplx li = w->cand[i].lam;
+        if (!isfinite(creal(li)) || !isfinite(cimag(li)))
+            return -1;
+        for (int j = i + 1; j < w->ncand; j++)
+            if (cabs(li - w->cand[j].lam) <= md->duplicate_tolerance * (1.0 + cabs(li)))
+                return -1;
+    }
     double floor = md->has_zero ? 0.0 : -INFINITY, lower = floor;
     for (int i = 0; i < w->ncand; i++)
         if (creal(w->cand[i].lam) - w->cand[i].err > lower)

@@ -1,0 +1,201 @@
+"""The native FMU's numbers: its C laws against the Python ones, its integrator's order and
+stability, its eigenvalues, and whole runs against the pythonfmu FMU's runtime with exact
+zero-order hold (``CoSimulation`` with ``discretisation = "exact"``, what WheelsetRail.fmu runs).
+
+Interpretation of "within 1e-5 of each output's peak" (docs/fmu.md): the four wheel-centre
+displacements are one quantity and share one scale, the largest of their peaks — in the paper
+preset the longitudinal ones are not excited at all (peak 1e-13 m, round-off of the 6e-5 m
+vertical motion), so their own peak would compare round-off with round-off.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+fmpy = pytest.importorskip("fmpy")
+from fmpy import extract, read_model_description  # noqa: E402
+from fmpy.fmi2 import FMU2Slave  # noqa: E402
+
+from wheelset_model.fmu import interface as spec  # noqa: E402
+from wheelset_model.fmu.native import export, method  # noqa: E402
+from wheelset_model.rail.adhesion import ADHESION_PRESETS, adhesion_coefficient, adhesion_slope  # noqa: E402
+from wheelset_model.rail.linear_model import OUTPUTS  # noqa: E402
+from wheelset_model.units import kmh_to_ms  # noqa: E402
+
+V40 = kmh_to_ms(40)
+INPUT_NAMES = ("s0", "v", "torque_excitation", "vertical_force_left", "vertical_force_right")
+OUT = OUTPUTS + ("max_pole_real",)
+DISPLACEMENTS = slice(5, 9)
+
+
+class Native:
+    """The native FMU under fmpy's low-level API."""
+
+    def __init__(self, path, tmp, name="n", **start):
+        self.dir = extract(str(path), str(tmp / name))
+        md = read_model_description(self.dir)
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.f = FMU2Slave(guid=md.guid, unzipDirectory=self.dir,
+                           modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        self.f.instantiate()
+        self.f.setupExperiment(startTime=0.0)
+        self.f.enterInitializationMode()
+        for k, v in start.items():
+            self.f.setReal([self.vr[k]], [v])
+        self.f.exitInitializationMode()
+
+    def set(self, values: dict):
+        self.f.setReal([self.vr[k] for k in values], list(values.values()))
+
+    def outputs(self):
+        return np.array(self.f.getReal([self.vr[k] for k in OUT])), \
+            bool(self.f.getBoolean([self.vr["stable"]])[0])
+
+    def close(self):
+        self.f.terminate()
+        self.f.freeInstance()
+
+
+def ramp(t, T):
+    """s0 and v changing at every step (1 m/s²), torque and vertical forces changing too."""
+    return {"s0": 0.005 + 0.002 * t / T, "v": V40 + t,
+            "torque_excitation": 500 * math.sin(2 * math.pi * 15 * t),
+            "vertical_force_left": 2000 * math.sin(2 * math.pi * 60 * t),
+            "vertical_force_right": -800 * math.sin(2 * math.pi * 23 * t)}
+
+
+def sweep(t, T):
+    """s0 swept across the adhesion peak at 40 km/h (the slip pole crosses the axis)."""
+    return {"s0": 0.010 + 0.003 * t / T, "v": V40,
+            "torque_excitation": 100 * math.sin(2 * math.pi * 15 * t),
+            "vertical_force_left": 1000 * math.sin(2 * math.pi * 40 * t),
+            "vertical_force_right": 0.0}
+
+
+def run_both(path, tmp, preset, h, steps, inputs):
+    first = inputs(0.0, steps * h)
+    nat = Native(path, tmp, **first)
+    sim = spec.build_simulation({**spec.defaults(), "preset": preset, "discretisation": "exact",
+                                 **first})
+    Yn, Yp, Sn, Sp = [], [], [], []
+    for i in range(steps):
+        u = inputs(i * h, steps * h)
+        nat.set(u)
+        nat.f.doStep(currentCommunicationPoint=i * h, communicationStepSize=h)
+        y, s = nat.outputs()
+        Yn.append(y)
+        Sn.append(s)
+        sim.set_inputs(**u)
+        sim.step(h)
+        out = sim.outputs()
+        Yp.append([out[k] for k in OUT])
+        Sp.append(out["stable"])
+    nat.close()
+    return np.array(Yn), np.array(Yp), Sn, Sp
+
+
+def scales(Y):
+    peaks = np.abs(Y[:, :-1]).max(axis=0)
+    peaks[DISPLACEMENTS] = peaks[DISPLACEMENTS].max()
+    return peaks
+
+
+CASES = [(p, h, case) for p in ("full", "paper") for h in (1e-3, 1e-4) for case in ("ramp", "sweep")]
+
+
+@pytest.mark.parametrize("preset,h,case", CASES, ids=[f"{p}-{h:g}-{c}" for p, h, c in CASES])
+def test_native_equals_exact_zero_order_hold(native_fmus, tmp_path, preset, h, case):
+    steps = 300 if h == 1e-3 else 600
+    Yn, Yp, Sn, Sp = run_both(native_fmus[preset], tmp_path, preset, h, steps,
+                              {"ramp": ramp, "sweep": sweep}[case])
+    err = np.abs(Yn[:, :-1] - Yp[:, :-1]).max(axis=0) / scales(Yp)
+    assert err.max() <= 1e-5, dict(zip(OUTPUTS, err))
+    assert np.abs(Yn[:, -1] - Yp[:, -1]).max() <= 1e-5  # max_pole_real [1/s]
+    assert Sn == Sp
+    if case == "sweep":  # the check means something: the run crosses the stability boundary
+        assert True in Sp and False in Sp
+        assert Yp[:, -1].max() > 1.0
+
+
+# -- the laws and kernels in C, compiled alone --------------------------------------------------
+
+@pytest.fixture(scope="module")
+def core_lib(tmp_path_factory):
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler")
+    tmp = tmp_path_factory.mktemp("core")
+    src = export.c_source_dir()
+    lib = tmp / "core.so"
+    subprocess.run([cc, *export.CFLAGS, "-shared", f"-I{src}", str(src / "wheelset_core.c"),
+                    str(src / "wheelset_eigen.c"), "-fvisibility=default", "-o", str(lib), "-lm"],
+                   check=True)
+    return ctypes.CDLL(str(lib))
+
+
+class Law(ctypes.Structure):
+    _fields_ = [("a", ctypes.c_double), ("b", ctypes.c_double), ("c", ctypes.c_double),
+                ("rho", ctypes.c_double)]
+
+
+def test_adhesion_law_in_c_equals_python(core_lib):
+    law = ADHESION_PRESETS["paper"].with_rho(0.005)
+    c_law = Law(law.a, law.b * 3.6, law.c, law.rho)  # b per m/s of slip velocity (SI)
+    mu, slope = ctypes.c_double(), ctypes.c_double()
+    core_lib.wsn_adhesion.argtypes = [ctypes.POINTER(Law), ctypes.c_double, ctypes.c_double,
+                                      ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_double)]
+    for v in (kmh_to_ms(1), V40, kmh_to_ms(300)):
+        for s in (-0.9, -0.02, -1e-4, 0.0, 1e-6, 0.005, 0.0137, 0.2, 0.95):
+            core_lib.wsn_adhesion(ctypes.byref(c_law), s, v, ctypes.byref(mu), ctypes.byref(slope))
+            assert mu.value == pytest.approx(float(adhesion_coefficient(s, v, law)), rel=1e-14,
+                                             abs=1e-300)
+            assert slope.value == pytest.approx(float(adhesion_slope(s, v, law)), rel=1e-13,
+                                                abs=1e-300)
+
+
+def _eig_c(core_lib, A):
+    n = A.shape[0]
+    a = np.ascontiguousarray(A, float).copy()
+    wr, wi = np.zeros(n), np.zeros(n)
+    p = ctypes.POINTER(ctypes.c_double)
+    core_lib.wsn_eigenvalues.argtypes = [p, ctypes.c_int, p, p]
+    rc = core_lib.wsn_eigenvalues(a.ctypes.data_as(p), n, wr.ctypes.data_as(p), wi.ctypes.data_as(p))
+    assert rc == 0
+    return wr + 1j * wi
+
+
+def test_eigenvalues_in_c_equal_lapack(core_lib):
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 7, 30):
+        A = rng.standard_normal((n, n))
+        got, ref = np.sort_complex(_eig_c(core_lib, A)), np.sort_complex(np.linalg.eigvals(A))
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-10 * max(1, np.abs(ref).max()))
+    from wheelset_model.fmu.native import native_model
+
+    nm = native_model(spec.build_simulation(spec.defaults()).model)
+    A = nm.state_matrix(0.009, V40)
+    got, ref = _eig_c(core_lib, A), np.linalg.eigvals(A)
+    for lam in ref[np.abs(ref) < 3000]:  # every low pole to 1e-8 1/s
+        assert np.abs(got - lam).min() < 1e-8, lam
+
+
+# -- the integrator -----------------------------------------------------------------------------
+
+def test_rational_approximation_order_and_stability():
+    g, _ = method.restricted_approximation(method.ORDER)
+    c = method.partial_fractions(method.ORDER, g)
+    z = np.array([0.3 + 0.2j, -2.0, 1j, -50 + 3j])
+    R = sum(cj / (1 - g * z) ** (j + 1) for j, cj in enumerate(c))
+    np.testing.assert_allclose(R, method.stability(z, method.ORDER, g), rtol=1e-12)
+    errs = [abs(method.stability(x, method.ORDER, g) - np.exp(x)) for x in (0.05, 0.025)]
+    assert errs[0] / errs[1] == pytest.approx(2 ** (method.ORDER + 1), rel=0.05)  # order 5
+    y = np.linspace(0, 1e4, 200001)
+    assert np.abs(method.stability(1j * y, method.ORDER, g)).max() <= 1 + 1e-12  # A-stable
+    assert abs(method.stability(-1e9, method.ORDER, g)) < 1e-8  # L-stable
+    assert method.substeps(1e-3) == 3 and method.substeps(1e-4) == 1
