@@ -54,27 +54,40 @@ void wsn_start_values(Instance *c)
     c->w.valid = 0;
 }
 
+/* x as the shortest text that reads back as the same double (like Python's repr). */
+static const char *shortest(double x, char *buf, size_t len)
+{
+    for (int digits = 15; digits <= 17; digits++) {
+        snprintf(buf, len, "%.*g", digits, x);
+        if (strtod(buf, NULL) == x || !isfinite(x))
+            break;
+    }
+    return buf;
+}
+
 /* The problem with a Real value (NULL when fine), naming the variable, value and range. */
 const char *wsn_real_problem(const wsn_model *md, fmi2ValueReference vr, double x, char *buf,
-                                size_t len)
+                             size_t len)
 {
     const char *name = vr < WSN_VARIABLE_COUNT ? WSN_VARIABLE_NAMES[vr] : "?";
+    char num[32];
+    shortest(x, num, sizeof num);
     if (!isfinite(x)) {
-        snprintf(buf, len, "%s = %.17g: must be a finite number", name, x);
+        snprintf(buf, len, "%s = %s: must be a finite number", name, num);
         return buf;
     }
     if (vr == VR_S0 && !(fabs(x) < 1.0))
-        snprintf(buf, len, "s0 = %.17g: must be |s0| < 1", x);
+        snprintf(buf, len, "s0 = %s: must be |s0| < 1", num);
     else if (vr == VR_V && !(x >= md->min_speed))
-        snprintf(buf, len, "v = %.17g m/s: must be >= %.6g m/s (1 km/h); creep damping f_ij/v "
-                 "is unbounded at standstill", x, md->min_speed);
+        snprintf(buf, len, "v = %s m/s: must be >= %.6g m/s (1 km/h); creep damping f_ij/v "
+                 "is unbounded at standstill", num, md->min_speed);
     else if (vr == VR_A && x < 0.0)
-        snprintf(buf, len, "A = %.17g: must be >= 0 (0: elastic shaft)", x);
+        snprintf(buf, len, "A = %s: must be >= 0 (0: elastic shaft)", num);
     else if (vr == VR_A && x > 0.0)
-        snprintf(buf, len, "A = %.17g: the native FMU models the elastic shaft only (A = 0); "
-                 "the Python FMU (wheelset build-fmu --runtime python) takes A > 0", x);
+        snprintf(buf, len, "A = %s: the native FMU models the elastic shaft only (A = 0); "
+                 "the Python FMU (wheelset build-fmu --runtime python) takes A > 0", num);
     else if (vr == VR_RHO && !(x > 0.0))
-        snprintf(buf, len, "rho_ad = %.17g: must be > 0", x);
+        snprintf(buf, len, "rho_ad = %s: must be > 0", num);
     else
         return NULL;
     return buf;
