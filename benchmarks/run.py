@@ -19,6 +19,7 @@ from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 BENCHMARKS = {}
 
@@ -313,6 +314,13 @@ class _Instance:
     def close(self):
         self.f.terminate()
         self.f.freeInstance()
+
+
+@benchmark
+def native_fmu(quick):
+    from native_fmu import native_fmu as run
+
+    run(quick)
 
 
 def main(argv=None):

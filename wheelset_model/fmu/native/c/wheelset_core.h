@@ -100,5 +100,9 @@ int wsn_step(const wsn_model *md, wsn_work *w, double *x, const double *u, doubl
 void wsn_outputs(const wsn_model *md, const wsn_work *w, const double *x, double *y);
 int wsn_poles(const wsn_model *md, wsn_work *w);
 int wsn_eigenvalues(double *a, int n, double *wr, double *wi);
+/* wheelset_poles.c / wheelset_qep.c internals */
+void wsn_coefficients(const wsn_model *md, const wsn_work *w, double tb[5], double tk[3]);
+int wsn_q_factor(const wsn_model *md, wsn_work *w, double _Complex l);
+void wsn_q_solve(const wsn_model *md, const wsn_work *w, double _Complex *b, int trans);
 
 #endif
