@@ -50,6 +50,10 @@ POLE_SAFETY = 10.0
 ZERO_SEPARATION = 1e-2
 #: Two tracked poles nearer than this (relative) are one pole whose partner was lost.
 DUPLICATE_TOLERANCE = 1e-9
+#: A tracked pole whose error bound does not converge (near a double pole, where the
+#: first-order bound is far larger than the converged value's error) decides nothing while it
+#: lies this far left of the largest real part [1/s].
+UNDECIDED_MARGIN = 1.0
 #: Most poles the runtime tracks (WSN_MAX_CANDIDATES in wheelset_core.h).
 MAX_CANDIDATES = 32
 CFLAGS = ("-std=c99", "-O3", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror")
@@ -101,7 +105,8 @@ def data_source(nm: NativeModel, scan: PoleScan, guid: str) -> str:
         f"    .stability_tolerance = {float(STABILITY_TOLERANCE).hex()},\n"
         f"    .track_radius = {scan.track_radius.hex()},\n"
         f"    .has_zero = {int(scan.has_zero)}, .zero_separation = {ZERO_SEPARATION.hex()},\n"
-        f"    .duplicate_tolerance = {DUPLICATE_TOLERANCE.hex()}, .z0 = Z0_, .Bz0 = BZ0_,\n"
+        f"    .duplicate_tolerance = {DUPLICATE_TOLERANCE.hex()},\n"
+        f"    .undecided_margin = {UNDECIDED_MARGIN.hex()}, .z0 = Z0_, .Bz0 = BZ0_,\n"
         f"    .pole_tolerance = {POLE_TOLERANCE.hex()},\n"
         f"    .pole_safety = {POLE_SAFETY.hex()}}};\n")
     out.append(f'const char WSN_GUID[] = "{guid}";')

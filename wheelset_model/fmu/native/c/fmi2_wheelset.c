@@ -71,6 +71,11 @@ const char *wsn_real_problem(const wsn_model *md, fmi2ValueReference vr, double 
 {
     const char *name = vr < WSN_VARIABLE_COUNT ? WSN_VARIABLE_NAMES[vr] : "?";
     char num[32];
+    int bad = !isfinite(x) || (vr == VR_S0 && !(fabs(x) < 1.0)) ||
+              (vr == VR_V && !(x >= md->min_speed)) || (vr == VR_A && x != 0.0) ||
+              (vr == VR_RHO && !(x > 0.0));
+    if (!bad) /* the path of every step: no formatting */
+        return NULL;
     shortest(x, num, sizeof num);
     if (!isfinite(x)) {
         snprintf(buf, len, "%s = %s: must be a finite number", name, num);

@@ -30,6 +30,7 @@ size_t wsn_work_bytes(const wsn_model *md)
     size_t doubles = 3 * m * m + WSN_OUTPUTS * n + 6 * (n + WSN_INPUTS) + n * n + 2 * n
                      + n * (n + WSN_INPUTS);
     size_t complexes = m * m + (size_t)WSN_MAX_CANDIDATES * 10 * m;
+    doubles += m;
     return doubles * sizeof(double) + complexes * sizeof(double _Complex) + 2 * m * sizeof(int);
 }
 
@@ -53,6 +54,8 @@ void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
     w->wi = p; p += n;
     w->pq = p;
     p += 2 * m * m;
+    w->Bz = p;
+    p += m;
 
     double _Complex *z = (double _Complex *)p;
     for (int k = 0; k < WSN_MAX_CANDIDATES; k++) {
@@ -106,6 +109,12 @@ void wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double r
         }
         for (size_t k = 0; k < 4; k++)
             cj[5 + k] = md->C_fixed[(1 + k) * n + j];
+    }
+    for (size_t i = 0; i < m; i++) { /* B(p) z0 for the deflated zero pole */
+        double s = 0.0;
+        for (int k = 0; k < 5; k++)
+            s += (k ? bc[k - 1] : 1.0) * md->Bz0[(size_t)k * m + i];
+        w->Bz[i] = s;
     }
     double F0 = w->mu0 * md->normal_load;
     double y0[WSN_OUTPUTS] = {0.0, s0, s0, F0, F0, 0.0, 0.0, 0.0, 0.0};

@@ -46,6 +46,7 @@ typedef struct {
     int has_zero;           /* the model has a zero pole (free rotation) at every point */
     double zero_separation; /* another pole nearer 0 than this is tracked with it [1/s] */
     double duplicate_tolerance; /* two candidates this close (relative) are one pole */
+    double undecided_margin; /* a pole whose bound does not converge is this far left [1/s] */
     const double *z0;       /* unit null vector of K(p) (m; zeros without a zero pole) */
     const double *Bz0;      /* B-pieces times z0 (5 x m, the order of the B pieces) */
     double pole_tolerance;  /* bound on a tracked pole's error where it matters [1/s] */
@@ -86,6 +87,7 @@ typedef struct {
     int stable;
     wsn_pole cand[WSN_MAX_CANDIDATES];
     double *pq;               /* m x m complex LU: real parts, then imaginary parts */
+    double *Bz;               /* B(p) z0 (m) */
     int *pq_piv;
     double *A;              /* 2m x 2m for the eigenvalues */
     double *wr, *wi;        /* 2m */

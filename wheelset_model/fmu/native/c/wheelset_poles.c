@@ -126,15 +126,15 @@ static void candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
     cplx r1 = (-b + disc) / (2.0 * a), r2 = (-b - disc) / (2.0 * a);
     cplx rho = cabs(r1 - c->lam) <= cabs(r2 - c->lam) ? r1 : r2;
     double res = 0.0;
+    cplx f1 = (1.0 - rho) * c->zv, f2 = rho * (1.0 - rho) * c->zv, rt[NB];
+    for (int j = 0; j < NB; j++)
+        rt[j] = rho * tb[j];
     for (size_t i = 0; i < m; i++) {
-        cplx r = rho * rho * c->v[i], bz = 0.0;
-        for (int j = 0; j < NB; j++) {
-            r += rho * tb[j] * c->Pv[(size_t)j * m + i];
-            bz += tb[j] * md->Bz0[(size_t)j * m + i];
-        }
+        cplx r = rho * rho * c->v[i] + f1 * w->Bz[i] + f2 * md->z0[i];
+        for (int j = 0; j < NB; j++)
+            r += rt[j] * c->Pv[(size_t)j * m + i];
         for (int j = 0; j < NK; j++)
             r += tk[j] * c->Pv[(size_t)(NB + j) * m + i];
-        r += ((1.0 - rho) * bz + rho * (1.0 - rho) * md->z0[i]) * c->zv;
         res += creal(r) * creal(r) + cimag(r) * cimag(r);
     }
     cplx d = 2.0 * rho * a + b; /* w^H Q~'(rho) v */
@@ -162,6 +162,100 @@ static void candidate_refine(const wsn_model *md, wsn_work *w, wsn_pole *c, int 
         if (c->err <= md->pole_tolerance)
             break;
     }
+}
+
+/* ---- a pole lost where two meet -------------------------------------------------------------------
+ * Two candidates on one value: where two real poles meet and become a pair, the second is the
+ * conjugate of the first; where a pair meets the real axis and splits, the second is the other
+ * real pole nearby, found by inverse iteration next to the first with the first deflated
+ * (distinct eigenpairs of l^2 M + l B + K satisfy w_a^H ((l_a + l_b) M + B) v_b = 0). */
+
+static void conjugate_candidate(const wsn_model *md, const wsn_pole *src, wsn_pole *dst)
+{
+    size_t m = (size_t)md->m;
+    for (size_t i = 0; i < 10 * m; i++) /* v, w and the 8 piece products are contiguous */
+        dst->v[i] = conj(src->v[i]);
+    for (int j = 0; j < 8; j++)
+        dst->s[j] = conj(src->s[j]);
+    for (int j = 0; j < 5; j++)
+        dst->wBz[j] = conj(src->wBz[j]);
+    dst->sI = conj(src->sI);
+    dst->zv = conj(src->zv);
+    dst->wz = conj(src->wz);
+    dst->lam = conj(src->lam);
+    dst->vnorm = src->vnorm;
+    dst->wnorm = src->wnorm;
+    dst->err = src->err;
+}
+
+/* y = G x with G = s M~ + B~ (trans = 0) or y = G^H x (trans = 1); M~ = P, B~ = B P + z0 z0^T */
+static void deflated_g(const wsn_model *md, const wsn_work *w, cplx s, const cplx *x, cplx *y,
+                       int trans)
+{
+    size_t m = (size_t)md->m;
+    const double *B = w->BK, *z = md->z0;
+    cplx zx = 0.0, zy = 0.0, *px = y; /* px: P x, then the result */
+    for (size_t i = 0; i < m; i++)
+        zx += z[i] * x[i];
+    cplx *tmp = w->cand[WSN_MAX_CANDIDATES - 1].Pv + 7 * m; /* scratch: the last slot's tail */
+    for (size_t i = 0; i < m; i++)
+        px[i] = x[i] - z[i] * zx;
+    for (size_t i = 0; i < m; i++) { /* tmp = B (P x) or B^T x */
+        cplx acc = 0.0;
+        for (size_t j = 0; j < m; j++)
+            acc += (trans ? B[i * m + j] : B[j * m + i]) * (trans ? x[j] : px[j]);
+        tmp[i] = acc;
+    }
+    if (trans) { /* G^H x = conj(s) P x + P B^T x + z0 z0^T x */
+        for (size_t i = 0; i < m; i++)
+            zy += z[i] * tmp[i];
+        for (size_t i = 0; i < m; i++)
+            y[i] = conj(s) * px[i] + tmp[i] - z[i] * zy + z[i] * zx;
+    } else
+        for (size_t i = 0; i < m; i++)
+            y[i] = s * px[i] + tmp[i] + z[i] * zx;
+}
+
+static int reseed_candidate(const wsn_model *md, wsn_work *w, const wsn_pole *keep, wsn_pole *lost)
+{
+    size_t m = (size_t)md->m;
+    if (cimag(keep->lam) != 0.0) {
+        conjugate_candidate(md, keep, lost);
+        return 0;
+    }
+    if (w->ncand >= WSN_MAX_CANDIDATES) /* the scratch below is the last slot */
+        return -1;
+    double off = 1e-3 * (1.0 + cabs(keep->lam));
+    cplx sigma = keep->lam + off, *gk = lost->Pv, *hk = lost->Pv + m;
+    deflated_g(md, w, keep->lam + sigma, keep->v, gk, 0);
+    deflated_g(md, w, keep->lam + sigma, keep->w, hk, 1);
+    cplx dv = cdot(hk, keep->v, m), dw = cdot(keep->w, gk, m);
+    if (cabs(dv) == 0.0 || cabs(dw) == 0.0)
+        return -1;
+    for (size_t i = 0; i < m; i++) {
+        lost->v[i] = 1.0 + 0.37 * (double)(i % 11);
+        lost->w[i] = 1.0 - 0.29 * (double)(i % 7);
+    }
+    wsn_q_factor(md, w, sigma);
+    for (int it = 0; it < 8; it++) {
+        cplx a = cdot(hk, lost->v, m) / dv, b = conj(cdot(lost->w, gk, m) / dw);
+        for (size_t i = 0; i < m; i++) {
+            lost->v[i] -= a * keep->v[i];
+            lost->w[i] -= b * keep->w[i];
+        }
+        wsn_q_solve(md, w, lost->v, 0);
+        wsn_q_solve(md, w, lost->w, 1);
+        double nv = cnorm(lost->v, m), nw = cnorm(lost->w, m);
+        for (size_t i = 0; i < m; i++) {
+            lost->v[i] /= nv;
+            lost->w[i] /= nw;
+        }
+    }
+    lost->lam = sigma;
+    candidate_products(md, w, lost);
+    candidate_update(md, w, lost);
+    candidate_refine(md, w, lost, 2);
+    return cabs(lost->lam - keep->lam) <= md->duplicate_tolerance * (1.0 + cabs(keep->lam)) ? -1 : 0;
 }
 
 /* ---- all poles ------------------------------------------------------------------------------- */
@@ -250,7 +344,8 @@ static int tracked_maximum(const wsn_model *md, wsn_work *w, double *mr)
         if (!isfinite(creal(li)) || !isfinite(cimag(li)))
             return -1;
         for (int j = i + 1; j < w->ncand; j++)
-            if (cabs(li - w->cand[j].lam) <= md->duplicate_tolerance * (1.0 + cabs(li)))
+            if (cabs(li - w->cand[j].lam) <= md->duplicate_tolerance * (1.0 + cabs(li)) &&
+                reseed_candidate(md, w, &w->cand[i], &w->cand[j]) != 0)
                 return -1;
     }
     double floor = md->has_zero ? 0.0 : -INFINITY, lower = floor;
@@ -261,9 +356,15 @@ static int tracked_maximum(const wsn_model *md, wsn_work *w, double *mr)
     for (int i = 0; i < w->ncand; i++) {
         wsn_pole *c = &w->cand[i];
         if (creal(c->lam) + c->err >= lower && c->err > md->pole_tolerance) {
-            candidate_refine(md, w, c, 3);
-            if (creal(c->lam) + c->err >= lower && c->err > md->pole_tolerance)
-                return -1; /* it may decide the maximum and is not known well enough */
+            candidate_refine(md, w, c, 6);
+            /* still not known well enough: near a double pole the first-order bound is far
+             * larger than the error of the converged value; such a pole decides nothing while
+             * it lies a margin left of the largest real part, else start again */
+            if (creal(c->lam) + c->err >= lower && c->err > md->pole_tolerance) {
+                if (creal(c->lam) < lower - md->undecided_margin)
+                    continue;
+                return -1;
+            }
         }
         if (creal(c->lam) + c->err >= lower && creal(c->lam) > best)
             best = creal(c->lam);

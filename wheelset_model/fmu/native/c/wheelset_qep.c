@@ -32,15 +32,13 @@ WSN_CLONES static int factor(const wsn_model *md, wsn_work *w, cplx l)
     double tb[NB], tk[NK];
     wsn_coefficients(md, w, tb, tk);
     cplx f1 = 1.0 - l, f2 = l * (1.0 - l);
+    (void)tk;
     for (size_t j = 0; j < m; j++) {
         double zj = md->z0[j];
         if (zj == 0.0)
             continue;
         for (size_t i = 0; i < m; i++) {
-            double bz = 0.0;
-            for (int k = 0; k < NB; k++)
-                bz += tb[k] * md->Bz0[(size_t)k * m + i];
-            cplx add = (f1 * bz + f2 * md->z0[i]) * zj;
+            cplx add = (f1 * w->Bz[i] + f2 * md->z0[i]) * zj;
             ar[j * m + i] += creal(add);
             ai[j * m + i] += cimag(add);
         }
