@@ -1,5 +1,6 @@
-"""The wheelset FMU on libcosim (the Open Simulation Platform's C++ co-simulation engine):
-alone, and two instances coupled -- equal to fmpy's results, clean process exits."""
+"""The wheelset FMUs (Python and native) on libcosim (the Open Simulation Platform's C++
+co-simulation engine): alone, and two instances coupled -- equal to fmpy's results, clean
+process exits."""
 
 from __future__ import annotations
 
@@ -39,6 +40,14 @@ def _osp(folder, simulators: dict, connections=()) -> str:
     path = folder / "OspSystemStructure.xml"
     path.write_text(text)
     return path
+
+
+@pytest.fixture(scope="module", params=["python", "native"])
+def wheelset_fmu(request):
+    """Each FMU in turn: the tests below run on both."""
+    if request.param == "python":
+        return request.getfixturevalue("wheelset_fmu")
+    return request.getfixturevalue("native_fmus")["full"]
 
 
 @pytest.fixture(scope="module")

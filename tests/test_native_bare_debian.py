@@ -83,7 +83,8 @@ def test_runs_in_a_bare_debian_without_python(bare_debian, native_fmus, tmp_path
         subprocess.run([cc, "-O1", "-o", str(work / "host"), str(ROOT / "tests" / "c_host" / "host.c"),
                         "-ldl"], check=True)
         inside = "/" + str(work.relative_to(bare_debian))
-        argv = ["chroot", str(bare_debian), f"{inside}/host", f"{inside}/fmu", "WheelsetRailNative",
+        chroot = shutil.which("chroot") or "/usr/sbin/chroot"
+        argv = [chroot, str(bare_debian), f"{inside}/host", f"{inside}/fmu", "WheelsetRailNative",
                 "300", "0.001", "torque_excitation=1000.0", "vertical_force_left=2000.0"]
         runs = [subprocess.run(argv, env={}, capture_output=True, text=True, timeout=120)
                 for _ in range(RUNS)]

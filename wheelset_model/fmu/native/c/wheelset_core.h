@@ -84,6 +84,7 @@ typedef struct {
     int poles_valid, tracked, ncand;
     double max_real, radius;  /* largest real part, spectral radius (at full_serial) */
     unsigned full_serial;
+    size_t zero_index;        /* the zero pole in the last full solution (2m: none) */
     int stable;
     wsn_pole cand[WSN_MAX_CANDIDATES];
     double *pq;               /* m x m complex LU: real parts, then imaginary parts */

@@ -268,19 +268,7 @@ static int track_from_scratch(const wsn_model *md, wsn_work *w)
     size_t m = (size_t)md->m, n = 2 * m;
     if (full_solution(md, w) != 0)
         return -1;
-    /* the free rotation's zero pole: the eigenvalue nearest 0, left out unless another one
-     * is as near (a pole crossing the axis there): then both are tracked */
-    size_t zero = n, second = n;
-    for (size_t i = 0; md->has_zero && i < n; i++) {
-        double a = hypot(w->wr[i], w->wi[i]);
-        if (zero == n || a < hypot(w->wr[zero], w->wi[zero])) {
-            second = zero;
-            zero = i;
-        } else if (second == n || a < hypot(w->wr[second], w->wi[second]))
-            second = i;
-    }
-    if (second < n && hypot(w->wr[second], w->wi[second]) < md->zero_separation)
-        zero = n;
+    size_t zero = w->zero_index;
     w->ncand = 0;
     for (size_t i = 0; i < n && w->ncand < WSN_MAX_CANDIDATES; i++) {
         cplx l = w->wr[i] + I * w->wi[i];
@@ -322,9 +310,30 @@ static int full_solution(const wsn_model *md, wsn_work *w)
         if (a > big)
             big = a;
     }
-    w->max_real = mr;
     w->radius = big;
     w->full_serial = w->serial;
+    /* the free rotation's zero pole: the eigenvalue nearest 0; it counts as 0 and is left out
+     * of the tracking, unless another one is as near (a pole crossing the axis there): then
+     * both are tracked */
+    size_t zero = n, second = n;
+    for (size_t i = 0; md->has_zero && i < n; i++) {
+        double a = hypot(w->wr[i], w->wi[i]);
+        if (zero == n || a < hypot(w->wr[zero], w->wi[zero])) {
+            second = zero;
+            zero = i;
+        } else if (second == n || a < hypot(w->wr[second], w->wi[second]))
+            second = i;
+    }
+    if (zero < n) {
+        mr = 0.0;
+        for (size_t i = 0; i < n; i++)
+            if (i != zero && w->wr[i] > mr)
+                mr = w->wr[i];
+    }
+    if (second < n && hypot(w->wr[second], w->wi[second]) < md->zero_separation)
+        zero = n;
+    w->zero_index = zero;
+    w->max_real = mr;
     return 0;
 }
 
@@ -394,8 +403,6 @@ int wsn_poles(const wsn_model *md, wsn_work *w)
             return -1;
         mr = w->max_real;
     }
-    if (md->has_zero && w->full_serial != w->serial && mr < 0.0)
-        mr = 0.0;
     w->max_real = mr;
     w->stable = mr <= stability_threshold(md, w->radius);
     w->poles_valid = 1;
