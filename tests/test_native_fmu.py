@@ -367,3 +367,37 @@ def test_simulate_fmu_under_another_python(fmu, tmp_path):
                              start_values={"torque_excitation": 100.0}, output=["wheel_twist"])
     assert float(out.stdout.split()[-1]) == float(here["wheel_twist"][-1])
     assert not out.stdout.startswith(str(tuple(sys.version_info[:2])))
+
+
+# -- the poles as a black box, the state from Python ------------------------------------------------
+
+def test_fmu_poles_on_the_native_fmu_give_the_direct_poles(fmu):
+    from wheelset_model.analysis.identification import compare_fmu_poles
+    from wheelset_model.errors import WheelsetError
+
+    cmp = compare_fmu_poles(fmu, {"s0": 0.009, "v": 40 / 3.6, "preset": "full"})
+    assert len(cmp.direct) >= 6 and cmp.errors.max() <= 1e-6, cmp.table()
+    with pytest.raises(WheelsetError, match="built with preset = 'full'"):
+        compare_fmu_poles(fmu, {"s0": 0.009, "v": 40 / 3.6, "preset": "paper"})
+
+
+def test_serialised_state_layout_is_read_and_written_from_python(fmu, tmp_path):
+    from wheelset_model.fmu.native.state import decode_state, encode_state
+
+    f = Native(fmu, tmp_path, s0=0.0105)
+    f.set("torque_excitation", 300.0)
+    f.step(1e-3, 7)
+    st = f.f.getFMUstate()
+    blob = bytes(f.f.serializeFMUstate(st))
+    d = decode_state(blob)
+    assert d["s0"] == 0.0105 and d["torque_excitation"] == 300.0
+    assert d["time"] == pytest.approx(7e-3, abs=1e-15) and d["x"].size == 68
+    assert encode_state(d) == blob
+    d["x"][0] += 1e-6  # a state changed from Python is taken by the FMU
+    st2 = f.f.deSerializeFMUstate(encode_state(d))
+    f.f.setFMUstate(st2)
+    f.f.freeFMUstate(st2)
+    back = decode_state(bytes(f.f.serializeFMUstate(f.f.getFMUstate())))
+    assert back["x"][0] == d["x"][0]
+    f.f.freeFMUstate(st)
+    f.close()

@@ -89,13 +89,24 @@ class FmuSession:
         self.time = 0.0
 
     def serialized(self) -> dict:
+        """The FMU state as ``{"runtime": {"time", "x", ...}, ...}`` (the Python FMU's JSON;
+        the native FMU's binary layout read into the same keys)."""
+        from wheelset_model.fmu.native.state import decode_state, is_native_state
+
         st = self.fmu.getFMUstate()
-        data = self.fmu.serializeFMUstate(st)
+        data = bytes(self.fmu.serializeFMUstate(st))
         self.fmu.freeFMUstate(st)
-        return json.loads(bytes(data).decode("utf-8"))
+        if is_native_state(data):
+            native = decode_state(data)
+            return {"native": True, "runtime": {**native, "x": native["x"].tolist()}}
+        return json.loads(data.decode("utf-8"))
 
     def load(self, state: dict):
-        st = self.fmu.deSerializeFMUstate(json.dumps(state).encode("utf-8"))
+        from wheelset_model.fmu.native.state import encode_state
+
+        data = (encode_state(state["runtime"]) if state.get("native")
+                else json.dumps(state).encode("utf-8"))
+        st = self.fmu.deSerializeFMUstate(data)
         self.fmu.setFMUstate(st)
         self.fmu.freeFMUstate(st)
 
@@ -309,6 +320,30 @@ def direct_poles(start_values: dict, model=None) -> np.ndarray:
     return res.eigenvalues
 
 
+def _split_constants(fmu_path, start_values: dict) -> tuple[dict, dict]:
+    """(values to set, the FMU's constants): a native FMU has its model's parameters built in
+    (variability ``constant``); a start value for one must equal it.
+
+    Raises
+    ------
+    WheelsetError
+        Naming every start value that differs from the FMU's constant.
+    """
+    from fmpy import read_model_description
+
+    md = read_model_description(str(fmu_path))
+    consts = {}
+    for v in md.modelVariables:
+        if v.variability == "constant" and v.start is not None:
+            consts[v.name] = {"Real": float, "Integer": int}.get(v.type, str)(v.start)
+    problems = [f"{k} = {val!r}: this FMU was built with {k} = {consts[k]!r} (a constant; "
+                "rebuild it to change)" for k, val in start_values.items()
+                if k in consts and val != consts[k]]
+    if problems:
+        raise WheelsetError(problems, "fmu-poles")
+    return {k: v for k, v in start_values.items() if k not in consts}, consts
+
+
 def compare_fmu_poles(fmu_path, start_values: dict, method: str = "linearise",
                       dt: float = 5e-4, n_steps: int = 100, noise: float = 0.0,
                       model_file=None) -> FmuPoleComparison:
@@ -333,7 +368,8 @@ def compare_fmu_poles(fmu_path, start_values: dict, method: str = "linearise",
     if method not in ("linearise", "era"):
         raise WheelsetError([f"method = {method!r}: must be 'era' or 'linearise'"], "fmu-poles")
     model = fmu_model(fmu_path) if model_file is None else model_file
-    direct = below_quarter_nyquist(direct_poles(start_values, model), dt)
+    start_values, built_in = _split_constants(fmu_path, start_values)
+    direct = below_quarter_nyquist(direct_poles({**start_values, **built_in}, model), dt)
     direct = direct[np.abs(direct) > 1e-6]  # the free rotation λ = 0 has no relative error
     direct = direct[np.argsort(direct.imag + 1e-9 * np.abs(direct.real))]
     session = FmuSession(fmu_path, start_values, dt)

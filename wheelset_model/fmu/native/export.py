@@ -26,7 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from wheelset_model.fmu.binary import FmuBuildError
-from wheelset_model.fmu.interface import VARIABLES, build_simulation, defaults
+from wheelset_model.fmu.build import _model_text
+from wheelset_model.fmu.interface import MODEL_RESOURCE, VARIABLES, build_simulation, defaults
 from wheelset_model.fmu.model_description import validate
 from wheelset_model.fmu.native import method
 from wheelset_model.fmu.native.data import NativeModel, PoleScan, native_model, pole_scan
@@ -181,12 +182,9 @@ def build_native_fmu(out_dir: str | Path = ".", *, model_file: str | Path | None
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        resources = None
-        if model_file is not None:
-            (tmp / "res").mkdir()
-            shutil.copyfile(model_file, tmp / "res" / "model.toml")
-            resources = str(tmp / "res")
-        lin = build_simulation(values, resources).model
+        (tmp / "res").mkdir()
+        (tmp / "res" / MODEL_RESOURCE).write_bytes(_model_text(model_file))
+        lin = build_simulation(values, str(tmp / "res")).model
         nm = native_model(lin, build_constants(lin, values))
         scan = pole_scan(nm)
         if scan.candidates > MAX_CANDIDATES:
@@ -210,6 +208,8 @@ def build_native_fmu(out_dir: str | Path = ".", *, model_file: str | Path | None
             z.write(tmp / f"{MODEL_IDENTIFIER}.so", f"binaries/linux64/{MODEL_IDENTIFIER}.so")
             for f in sorted(src.iterdir()):
                 z.write(f, f"sources/{f.name}")
+            # the model it was built from: for the user, and for fmu-poles' direct solution
+            z.write(tmp / "res" / MODEL_RESOURCE, f"resources/{MODEL_RESOURCE}")
     if check:
         problems = validate(fmu)
         if problems:

@@ -1,0 +1,49 @@
+"""The native FMU's serialised state (``fmi2SerializeFMUstate``), read and written from Python.
+
+Layout (little-endian, the C struct ``State`` of ``c/wheelset_fmi.h`` on x86-64): the magic
+``WSN1``, the reduced size m (uint32), then time, s0, v, A, the three excitations and ρ_ad
+(float64), the contact model (int32, 0 = linear) and 4 bytes of padding, then the state
+vector (2m float64).  The FMU checks every state it is given (``docs/fmu.md``).
+"""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+
+MAGIC = 0x314E5357  # "WSN1"
+_HEAD = struct.Struct("<II8di4x")
+FIELDS = ("time", "s0", "v", "A", "torque_excitation", "vertical_force_left",
+          "vertical_force_right", "rho_ad")
+
+
+def is_native_state(data: bytes) -> bool:
+    return len(data) >= 4 and struct.unpack_from("<I", data)[0] == MAGIC
+
+
+def decode_state(data: bytes) -> dict:
+    """``{"time", "s0", …, "rho_ad", "nonlinear", "x"}`` from serialised bytes.
+
+    Raises
+    ------
+    ValueError
+        Not a native wheelset state, or its size does not match its m.
+    """
+    data = bytes(data)
+    if not is_native_state(data) or len(data) < _HEAD.size:
+        raise ValueError("not a serialised state of WheelsetRailNative")
+    magic, m, *vals = _HEAD.unpack_from(data)
+    if len(data) != _HEAD.size + 16 * m:
+        raise ValueError(f"state of {len(data)} bytes: m = {m} needs {_HEAD.size + 16 * m}")
+    out = dict(zip(FIELDS, vals[:8]), nonlinear=vals[8])
+    out["x"] = np.frombuffer(data, "<f8", count=2 * m, offset=_HEAD.size).copy()
+    return out
+
+
+def encode_state(state: dict) -> bytes:
+    """Inverse of :func:`decode_state`."""
+    x = np.asarray(state["x"], "<f8")
+    head = _HEAD.pack(MAGIC, x.size // 2, *(float(state[k]) for k in FIELDS),
+                      int(state["nonlinear"]))
+    return head + x.tobytes()
