@@ -376,7 +376,7 @@ def test_fmu_poles_on_the_native_fmu_give_the_direct_poles(fmu):
     from wheelset_model.errors import WheelsetError
 
     cmp = compare_fmu_poles(fmu, {"s0": 0.009, "v": 40 / 3.6, "preset": "full"})
-    assert len(cmp.direct) >= 6 and cmp.errors.max() <= 1e-6, cmp.table()
+    assert len(cmp.direct) >= 6 and cmp.max_relative_error <= 1e-6, cmp.table()
     with pytest.raises(WheelsetError, match="built with preset = 'full'"):
         compare_fmu_poles(fmu, {"s0": 0.009, "v": 40 / 3.6, "preset": "paper"})
 
