@@ -10,17 +10,15 @@ Two methods:
     realisation algorithm (``control.era``) identifies a discrete model; poles
     ``s = ln(z)/Δt``.
 ``linearise``
-    The one-step map through the FMU state: the FMU serialises its state (documented
-    JSON with the state vector ``x``); perturbing each entry of ``x`` in turn, restoring it
-    with fmi2DeSerializeFMUstate/fmi2SetFMUstate and taking one fmi2DoStep with zero
-    excitation gives the columns of Φ; poles ``s = ln(eig Φ)/Δt``.
-
-Only poles below a quarter of the Nyquist frequency, ``|Im s| < π/(4Δt)``, are compared.
+    The one-step map through the FMU state: the FMU serialises its state (the documented
+    JSON, or the native FMU's binary layout, with the state vector ``x``); perturbing each
+    entry of ``x``, restoring it and taking one fmi2DoStep with zero excitation gives the
+    columns of Φ; poles ``s = ln(eig Φ)/Δt``.  Only poles with ``|Im s| < π/(4Δt)`` count.
 """
 
 from __future__ import annotations
 
-import json
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,24 +87,18 @@ class FmuSession:
         self.time = 0.0
 
     def serialized(self) -> dict:
-        """The FMU state as ``{"runtime": {"time", "x", ...}, ...}`` (the Python FMU's JSON;
-        the native FMU's binary layout read into the same keys)."""
-        from wheelset_model.fmu.native.state import decode_state, is_native_state
+        """The FMU state as ``{"runtime": {"time", "x", ...}, ...}`` (either FMU's format)."""
+        from wheelset_model.fmu.native.state import state_as_dict
 
         st = self.fmu.getFMUstate()
         data = bytes(self.fmu.serializeFMUstate(st))
         self.fmu.freeFMUstate(st)
-        if is_native_state(data):
-            native = decode_state(data)
-            return {"native": True, "runtime": {**native, "x": native["x"].tolist()}}
-        return json.loads(data.decode("utf-8"))
+        return state_as_dict(data)
 
     def load(self, state: dict):
-        from wheelset_model.fmu.native.state import encode_state
+        from wheelset_model.fmu.native.state import state_as_bytes
 
-        data = (encode_state(state["runtime"]) if state.get("native")
-                else json.dumps(state).encode("utf-8"))
-        st = self.fmu.deSerializeFMUstate(data)
+        st = self.fmu.deSerializeFMUstate(state_as_bytes(state))
         self.fmu.setFMUstate(st)
         self.fmu.freeFMUstate(st)
 
@@ -209,7 +201,7 @@ def linearised_poles(session: FmuSession, size: float = 1e-7):
     n = len(x0)
     Phi = np.zeros((n, n))
     for i in range(n):
-        st = json.loads(json.dumps(base))
+        st = copy.deepcopy(base)
         x = x0.copy()
         x[i] += size
         st["runtime"]["x"] = x.tolist()
@@ -320,30 +312,6 @@ def direct_poles(start_values: dict, model=None) -> np.ndarray:
     return res.eigenvalues
 
 
-def _split_constants(fmu_path, start_values: dict) -> tuple[dict, dict]:
-    """(values to set, the FMU's constants): a native FMU has its model's parameters built in
-    (variability ``constant``); a start value for one must equal it.
-
-    Raises
-    ------
-    WheelsetError
-        Naming every start value that differs from the FMU's constant.
-    """
-    from fmpy import read_model_description
-
-    md = read_model_description(str(fmu_path))
-    consts = {}
-    for v in md.modelVariables:
-        if v.variability == "constant" and v.start is not None:
-            consts[v.name] = {"Real": float, "Integer": int}.get(v.type, str)(v.start)
-    problems = [f"{k} = {val!r}: this FMU was built with {k} = {consts[k]!r} (a constant; "
-                "rebuild it to change)" for k, val in start_values.items()
-                if k in consts and val != consts[k]]
-    if problems:
-        raise WheelsetError(problems, "fmu-poles")
-    return {k: v for k, v in start_values.items() if k not in consts}, consts
-
-
 def compare_fmu_poles(fmu_path, start_values: dict, method: str = "linearise",
                       dt: float = 5e-4, n_steps: int = 100, noise: float = 0.0,
                       model_file=None) -> FmuPoleComparison:
@@ -368,7 +336,9 @@ def compare_fmu_poles(fmu_path, start_values: dict, method: str = "linearise",
     if method not in ("linearise", "era"):
         raise WheelsetError([f"method = {method!r}: must be 'era' or 'linearise'"], "fmu-poles")
     model = fmu_model(fmu_path) if model_file is None else model_file
-    start_values, built_in = _split_constants(fmu_path, start_values)
+    from wheelset_model.fmu.native.description import split_constants
+
+    start_values, built_in = split_constants(fmu_path, start_values)
     direct = below_quarter_nyquist(direct_poles({**start_values, **built_in}, model), dt)
     direct = direct[np.abs(direct) > 1e-6]  # the free rotation λ = 0 has no relative error
     direct = direct[np.argsort(direct.imag + 1e-9 * np.abs(direct.real))]

@@ -13,6 +13,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 
 from wheelset_model.fmu.interface import OUTPUT_DEPENDENCIES, UNITS, VARIABLES, _TRACK_VARIABLES
+from wheelset_model.errors import WheelsetError
 from wheelset_model.fmu.model_description import fix_model_description
 
 #: Parameters of the pythonfmu FMU that stay parameters here.
@@ -97,3 +98,27 @@ def model_description(nm, guid: str, model_identifier: str, sources) -> str:
     units = {k: v for k, v in UNITS.items() if k not in LEFT_OUT}
     return fix_model_description(xml, units, dependencies=OUTPUT_DEPENDENCIES,
                                  can_get_and_set_state=True, can_serialize_state=True)
+
+
+def split_constants(fmu_path, start_values: dict) -> tuple[dict, dict]:
+    """(values to set, the FMU's constants): a native FMU has its model's parameters built in
+    (variability ``constant``); a start value for one must equal it.
+
+    Raises
+    ------
+    WheelsetError
+        Naming every start value that differs from the FMU's constant.
+    """
+    from fmpy import read_model_description
+
+    md = read_model_description(str(fmu_path))
+    consts = {}
+    for v in md.modelVariables:
+        if v.variability == "constant" and v.start is not None:
+            consts[v.name] = {"Real": float, "Integer": int}.get(v.type, str)(v.start)
+    problems = [f"{k} = {val!r}: this FMU was built with {k} = {consts[k]!r} (a constant; "
+                "rebuild it to change)" for k, val in start_values.items()
+                if k in consts and val != consts[k]]
+    if problems:
+        raise WheelsetError(problems, "FMU constants")
+    return {k: v for k, v in start_values.items() if k not in consts}, consts

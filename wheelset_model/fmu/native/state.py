@@ -8,6 +8,7 @@ vector (2m float64).  The FMU checks every state it is given (``docs/fmu.md``).
 
 from __future__ import annotations
 
+import json
 import struct
 
 import numpy as np
@@ -47,3 +48,19 @@ def encode_state(state: dict) -> bytes:
     head = _HEAD.pack(MAGIC, x.size // 2, *(float(state[k]) for k in FIELDS),
                       int(state["nonlinear"]))
     return head + x.tobytes()
+
+
+def state_as_dict(data: bytes) -> dict:
+    """Either FMU's serialised state as ``{"runtime": {"time", "x", ...}, ...}``: the Python
+    FMU's JSON as it is, the native layout with ``"native": True``."""
+    if is_native_state(data):
+        native = decode_state(data)
+        return {"native": True, "runtime": {**native, "x": native["x"].tolist()}}
+    return json.loads(bytes(data).decode("utf-8"))
+
+
+def state_as_bytes(state: dict) -> bytes:
+    """Inverse of :func:`state_as_dict`."""
+    if state.get("native"):
+        return encode_state(state["runtime"])
+    return json.dumps(state).encode("utf-8")
