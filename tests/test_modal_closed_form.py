@@ -59,7 +59,11 @@ def test_torsional_two_disc_oscillator(beam):
 def _pp_error(beam, n):
     Lb, D = 2.0, 0.1
     sec = hollow_section(D, 0.0)
-    model = beam(Lb, D, n=n, bearings=[Bearing(0.0, 1e16, 1e16), Bearing(Lb, 1e16, 0.0)])
+    # pinned ends as penalty springs: 1e14 N/m makes the support error (~k_beam/k ~ 1e-7) and
+    # the round-off it brings into the eigenvalues (~eps·k/λ ~ 1e-7) both far below the
+    # discretisation error at n = 16 (1.5e-5); with 1e16 the round-off (8e-6 at n = 8, measured)
+    # split the degenerate bending pair, which then was no longer recognised as one
+    model = beam(Lb, D, n=n, bearings=[Bearing(0.0, 1e14, 1e14), Bearing(Lb, 1e14, 0.0)])
     f = freqs(model, "bending", "vertical", count=12)[1]  # second mode, visible error
     k = 2 * np.pi / Lb
     w2 = MAT.E * sec.inertia * k**4 / (MAT.density * sec.area + MAT.density * sec.inertia * k**2)
