@@ -37,7 +37,7 @@ from wheelset_model.rail.terms import MIN_SPEED
 
 MODEL_IDENTIFIER = "WheelsetRailNative"
 #: C sources of the runtime (package data), compiled in this order.
-SOURCES = ("wheelset_core.c", "wheelset_eigen.c", "wheelset_poles.c", "wheelset_qep.c", "fmi2_wheelset.c", "fmi2_wheelset_io.c",
+SOURCES = ("wheelset_core.c", "wheelset_eigen.c", "wheelset_poles.c", "wheelset_pairs.c", "wheelset_qep.c", "fmi2_wheelset.c", "fmi2_wheelset_io.c",
            "fmi2_wheelset_state.c")
 HEADERS = ("wheelset_core.h", "wheelset_data.h", "wheelset_fmi.h")
 DATA_SOURCE = "wheelset_data.c"

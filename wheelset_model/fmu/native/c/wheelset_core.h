@@ -107,5 +107,12 @@ int wsn_eigenvalues(double *a, int n, double *wr, double *wi);
 void wsn_coefficients(const wsn_model *md, const wsn_work *w, double tb[5], double tk[3]);
 int wsn_q_factor(const wsn_model *md, wsn_work *w, double _Complex l);
 void wsn_q_solve(const wsn_model *md, const wsn_work *w, double _Complex *b, int trans);
+double _Complex wsn_cdot(const double _Complex *a, const double _Complex *b, size_t m);
+double wsn_cnorm(const double _Complex *a, size_t m);
+void wsn_candidate_products(const wsn_model *md, wsn_work *w, wsn_pole *c);
+void wsn_candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c);
+void wsn_inverse_step(const wsn_model *md, const wsn_work *w, wsn_pole *c);
+void wsn_candidate_refine(const wsn_model *md, wsn_work *w, wsn_pole *c, int iterations);
+int wsn_reseed_candidate(const wsn_model *md, wsn_work *w, const wsn_pole *keep, wsn_pole *lost);
 
 #endif

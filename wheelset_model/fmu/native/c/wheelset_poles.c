@@ -62,7 +62,7 @@ static void cmatvec(const double *X, const cplx *v, cplx *y, size_t m)
     }
 }
 
-static cplx cdot(const cplx *a, const cplx *b, size_t m) /* a^H b */
+cplx wsn_cdot(const cplx *a, const cplx *b, size_t m) /* a^H b */
 {
     cplx s = 0.0;
     for (size_t i = 0; i < m; i++)
@@ -70,7 +70,7 @@ static cplx cdot(const cplx *a, const cplx *b, size_t m) /* a^H b */
     return s;
 }
 
-static double cnorm(const cplx *a, size_t m)
+double wsn_cnorm(const cplx *a, size_t m)
 {
     double s = 0.0;
     for (size_t i = 0; i < m; i++)
@@ -81,15 +81,15 @@ static double cnorm(const cplx *a, size_t m)
 /* ---- one candidate ----------------------------------------------------------------------------- */
 
 /* Products of every piece with the candidate's vectors: Pv[j] = X_j v, s[j] = w^H X_j v. */
-static void candidate_products(const wsn_model *md, wsn_work *w, wsn_pole *c)
+void wsn_candidate_products(const wsn_model *md, wsn_work *w, wsn_pole *c)
 {
     size_t m = (size_t)md->m;
     for (int j = 0; j < NB + NK; j++) {
         cplx *Pv = c->Pv + (size_t)j * m;
         cmatvec(piece(md, j), c->v, Pv, m);
-        c->s[j] = cdot(c->w, Pv, m);
+        c->s[j] = wsn_cdot(c->w, Pv, m);
     }
-    c->sI = cdot(c->w, c->v, m);
+    c->sI = wsn_cdot(c->w, c->v, m);
     c->zv = 0.0;
     c->wz = 0.0;
     for (size_t i = 0; i < m; i++) {
@@ -102,14 +102,14 @@ static void candidate_products(const wsn_model *md, wsn_work *w, wsn_pole *c)
         for (size_t i = 0; i < m; i++)
             c->wBz[j] += conj(c->w[i]) * bz[i];
     }
-    c->vnorm = cnorm(c->v, m);
-    c->wnorm = cnorm(c->w, m);
+    c->vnorm = wsn_cnorm(c->v, m);
+    c->wnorm = wsn_cnorm(c->w, m);
     (void)w;
 }
 
 /* Rayleigh functional of Q~ at the current point (root of a l^2 + b l + c nearest the last
  * value) and the residual bound kappa |Q~(rho) v| / |v|. */
-static void candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
+void wsn_candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
 {
     size_t m = (size_t)md->m;
     double tb[NB], tk[NK];
@@ -145,117 +145,76 @@ static void candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
 }
 
 /* Inverse iteration at the current point from the candidate's vectors and value. */
-static void candidate_refine(const wsn_model *md, wsn_work *w, wsn_pole *c, int iterations)
+/* Rayleigh functional and residual bound of c from the assembled B(p), K(p) (without the piece
+ * products: inside the inverse iteration only the vectors change). */
+static void direct_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
 {
     size_t m = (size_t)md->m;
-    for (int it = 0; it < iterations; it++) {
-        wsn_q_factor(md, w, c->lam);
-        wsn_q_solve(md, w, c->v, 0);
-        wsn_q_solve(md, w, c->w, 1);
-        double nv = cnorm(c->v, m), nw = cnorm(c->w, m);
+    cplx *Bv = c->Pv, *Kv = c->Pv + m; /* scratch: the products are formed again after */
+    const double *B = w->BK, *K = w->BK + m * m, *z = md->z0;
+    for (size_t i = 0; i < m; i++)
+        Bv[i] = Kv[i] = 0.0;
+    for (size_t j = 0; j < m; j++)
         for (size_t i = 0; i < m; i++) {
-            c->v[i] /= nv;
-            c->w[i] /= nw;
+            Bv[i] += B[j * m + i] * c->v[j];
+            Kv[i] += K[j * m + i] * c->v[j];
         }
-        candidate_products(md, w, c);
-        candidate_update(md, w, c);
+    cplx zv = 0.0, wz = 0.0, wBz = 0.0;
+    for (size_t i = 0; i < m; i++) {
+        zv += z[i] * c->v[i];
+        wz += conj(c->w[i]) * z[i];
+        wBz += conj(c->w[i]) * w->Bz[i];
+    }
+    cplx zz = wz * zv, a = wsn_cdot(c->w, c->v, m) - zz;
+    cplx b = wsn_cdot(c->w, Bv, m) - wBz * zv + zz, q = wsn_cdot(c->w, Kv, m) + wBz * zv;
+    cplx disc = csqrt(b * b - 4.0 * a * q);
+    cplx r1 = (-b + disc) / (2.0 * a), r2 = (-b - disc) / (2.0 * a);
+    cplx rho = cabs(r1 - c->lam) <= cabs(r2 - c->lam) ? r1 : r2;
+    double res = 0.0;
+    for (size_t i = 0; i < m; i++) {
+        cplx r = rho * rho * c->v[i] + rho * Bv[i] + Kv[i] + (1.0 - rho) * zv * w->Bz[i] +
+                 rho * (1.0 - rho) * zv * z[i];
+        res += creal(r) * creal(r) + cimag(r) * cimag(r);
+    }
+    cplx d = 2.0 * rho * a + b;
+    c->lam = rho;
+    c->err = md->pole_safety * wsn_cnorm(c->w, m) * sqrt(res) / (cabs(d) > 0 ? cabs(d) : 1e-300);
+    if (!isfinite(c->err) || !isfinite(creal(rho)) || !isfinite(cimag(rho)))
+        c->err = INFINITY;
+}
+
+/* One step of inverse iteration with the factors of wsn_q_factor: v <- Q~^-1 v, w <- Q~^-H w,
+ * both normalised. */
+void wsn_inverse_step(const wsn_model *md, const wsn_work *w, wsn_pole *c)
+{
+    size_t m = (size_t)md->m;
+    wsn_q_solve(md, w, c->v, 0);
+    wsn_q_solve(md, w, c->w, 1);
+    double nv = wsn_cnorm(c->v, m), nw = wsn_cnorm(c->w, m);
+    for (size_t i = 0; i < m; i++) {
+        c->v[i] /= nv;
+        c->w[i] /= nw;
+    }
+}
+
+/* Inverse iteration at the current point from the candidate's vectors and value: one
+ * factorisation at the value (refactorised once if that is not enough), then the piece
+ * products for the following steps. */
+void wsn_candidate_refine(const wsn_model *md, wsn_work *w, wsn_pole *c, int iterations)
+{
+    for (int round = 0; round < 2; round++) {
+        wsn_q_factor(md, w, c->lam);
+        for (int it = 0; it < iterations; it++) {
+            wsn_inverse_step(md, w, c);
+            direct_update(md, w, c);
+            if (c->err <= md->pole_tolerance)
+                break;
+        }
         if (c->err <= md->pole_tolerance)
             break;
     }
-}
-
-/* ---- a pole lost where two meet -------------------------------------------------------------------
- * Two candidates on one value: where two real poles meet and become a pair, the second is the
- * conjugate of the first; where a pair meets the real axis and splits, the second is the other
- * real pole nearby, found by inverse iteration next to the first with the first deflated
- * (distinct eigenpairs of l^2 M + l B + K satisfy w_a^H ((l_a + l_b) M + B) v_b = 0). */
-
-static void conjugate_candidate(const wsn_model *md, const wsn_pole *src, wsn_pole *dst)
-{
-    size_t m = (size_t)md->m;
-    for (size_t i = 0; i < 10 * m; i++) /* v, w and the 8 piece products are contiguous */
-        dst->v[i] = conj(src->v[i]);
-    for (int j = 0; j < 8; j++)
-        dst->s[j] = conj(src->s[j]);
-    for (int j = 0; j < 5; j++)
-        dst->wBz[j] = conj(src->wBz[j]);
-    dst->sI = conj(src->sI);
-    dst->zv = conj(src->zv);
-    dst->wz = conj(src->wz);
-    dst->lam = conj(src->lam);
-    dst->vnorm = src->vnorm;
-    dst->wnorm = src->wnorm;
-    dst->err = src->err;
-}
-
-/* y = G x with G = s M~ + B~ (trans = 0) or y = G^H x (trans = 1); M~ = P, B~ = B P + z0 z0^T */
-static void deflated_g(const wsn_model *md, const wsn_work *w, cplx s, const cplx *x, cplx *y,
-                       int trans)
-{
-    size_t m = (size_t)md->m;
-    const double *B = w->BK, *z = md->z0;
-    cplx zx = 0.0, zy = 0.0, *px = y; /* px: P x, then the result */
-    for (size_t i = 0; i < m; i++)
-        zx += z[i] * x[i];
-    cplx *tmp = w->cand[WSN_MAX_CANDIDATES - 1].Pv + 7 * m; /* scratch: the last slot's tail */
-    for (size_t i = 0; i < m; i++)
-        px[i] = x[i] - z[i] * zx;
-    for (size_t i = 0; i < m; i++) { /* tmp = B (P x) or B^T x */
-        cplx acc = 0.0;
-        for (size_t j = 0; j < m; j++)
-            acc += (trans ? B[i * m + j] : B[j * m + i]) * (trans ? x[j] : px[j]);
-        tmp[i] = acc;
-    }
-    if (trans) { /* G^H x = conj(s) P x + P B^T x + z0 z0^T x */
-        for (size_t i = 0; i < m; i++)
-            zy += z[i] * tmp[i];
-        for (size_t i = 0; i < m; i++)
-            y[i] = conj(s) * px[i] + tmp[i] - z[i] * zy + z[i] * zx;
-    } else
-        for (size_t i = 0; i < m; i++)
-            y[i] = s * px[i] + tmp[i] + z[i] * zx;
-}
-
-static int reseed_candidate(const wsn_model *md, wsn_work *w, const wsn_pole *keep, wsn_pole *lost)
-{
-    size_t m = (size_t)md->m;
-    if (cimag(keep->lam) != 0.0) {
-        conjugate_candidate(md, keep, lost);
-        return 0;
-    }
-    if (w->ncand >= WSN_MAX_CANDIDATES) /* the scratch below is the last slot */
-        return -1;
-    double off = 1e-3 * (1.0 + cabs(keep->lam));
-    cplx sigma = keep->lam + off, *gk = lost->Pv, *hk = lost->Pv + m;
-    deflated_g(md, w, keep->lam + sigma, keep->v, gk, 0);
-    deflated_g(md, w, keep->lam + sigma, keep->w, hk, 1);
-    cplx dv = cdot(hk, keep->v, m), dw = cdot(keep->w, gk, m);
-    if (cabs(dv) == 0.0 || cabs(dw) == 0.0)
-        return -1;
-    for (size_t i = 0; i < m; i++) {
-        lost->v[i] = 1.0 + 0.37 * (double)(i % 11);
-        lost->w[i] = 1.0 - 0.29 * (double)(i % 7);
-    }
-    wsn_q_factor(md, w, sigma);
-    for (int it = 0; it < 8; it++) {
-        cplx a = cdot(hk, lost->v, m) / dv, b = conj(cdot(lost->w, gk, m) / dw);
-        for (size_t i = 0; i < m; i++) {
-            lost->v[i] -= a * keep->v[i];
-            lost->w[i] -= b * keep->w[i];
-        }
-        wsn_q_solve(md, w, lost->v, 0);
-        wsn_q_solve(md, w, lost->w, 1);
-        double nv = cnorm(lost->v, m), nw = cnorm(lost->w, m);
-        for (size_t i = 0; i < m; i++) {
-            lost->v[i] /= nv;
-            lost->w[i] /= nw;
-        }
-    }
-    lost->lam = sigma;
-    candidate_products(md, w, lost);
-    candidate_update(md, w, lost);
-    candidate_refine(md, w, lost, 2);
-    return cabs(lost->lam - keep->lam) <= md->duplicate_tolerance * (1.0 + cabs(keep->lam)) ? -1 : 0;
+    wsn_candidate_products(md, w, c);
+    wsn_candidate_update(md, w, c);
 }
 
 /* ---- all poles ------------------------------------------------------------------------------- */
@@ -280,7 +239,7 @@ static int track_from_scratch(const wsn_model *md, wsn_work *w)
             c->w[k] = 1.0 - 0.05 * (double)k + 0.02 * I * (double)(k % 5);
         }
         c->lam = l * (1.0 + 1e-10) + 1e-10;
-        candidate_refine(md, w, c, 4);
+        wsn_candidate_refine(md, w, c, 4);
     }
     w->tracked = 1;
     return 0;
@@ -347,14 +306,14 @@ static double stability_threshold(const wsn_model *md, double radius)
 static int tracked_maximum(const wsn_model *md, wsn_work *w, double *mr)
 {
     for (int i = 0; i < w->ncand; i++)
-        candidate_update(md, w, &w->cand[i]);
+        wsn_candidate_update(md, w, &w->cand[i]);
     for (int i = 0; i < w->ncand; i++) { /* a pole lost: not finite, or two on one */
         cplx li = w->cand[i].lam;
         if (!isfinite(creal(li)) || !isfinite(cimag(li)))
             return -1;
         for (int j = i + 1; j < w->ncand; j++)
             if (cabs(li - w->cand[j].lam) <= md->duplicate_tolerance * (1.0 + cabs(li)) &&
-                reseed_candidate(md, w, &w->cand[i], &w->cand[j]) != 0)
+                wsn_reseed_candidate(md, w, &w->cand[i], &w->cand[j]) != 0)
                 return -1;
     }
     double floor = md->has_zero ? 0.0 : -INFINITY, lower = floor;
@@ -365,7 +324,7 @@ static int tracked_maximum(const wsn_model *md, wsn_work *w, double *mr)
     for (int i = 0; i < w->ncand; i++) {
         wsn_pole *c = &w->cand[i];
         if (creal(c->lam) + c->err >= lower && c->err > md->pole_tolerance) {
-            candidate_refine(md, w, c, 6);
+            wsn_candidate_refine(md, w, c, 3);
             /* still not known well enough: near a double pole the first-order bound is far
              * larger than the error of the converged value; such a pole decides nothing while
              * it lies a margin left of the largest real part, else start again */
