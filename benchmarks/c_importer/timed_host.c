@@ -10,20 +10,39 @@
  *             vertical forces 2 kN sin(2 pi 60 t) / 0
  *   speed     s0 held (start value), v = 40 km/h + 1 m/s^2 t, the same torque
  *   constant  every input held at its start value
- *   sweep     s0 = 0.004 + 0.016 t/T (across the adhesion peak), v held, the same torque
+ *   sweep     s0 = 0.010 + 0.003 t/T (across the adhesion peak), v held, 100 N.m torque
  * name=value sets a start value before fmi2EnterInitializationMode (Real, or String when the
  * value is not a number); the scenario's inputs at t = 0 are set then too. Prints one line of statistics (seconds per step):
  *   steps=N mean=... median=... p99=... max=... first=... failed_at=-1
  * and with --csv the outputs after every step.  Exit status 0 when every call succeeded.
- * Build: cc -O2 -o timed_host timed_host.c -ldl -lm */
+ * Build: cc -O2 -o timed_host timed_host.c -ldl -lm
+ * (win64: x86_64-w64-mingw32-gcc -O2 -o timed_host.exe timed_host.c; it then loads
+ *  binaries/win64/<model>.dll with LoadLibrary) */
 #define _DEFAULT_SOURCE
-#include <dlfcn.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#ifdef _WIN32 /* the same importer for a win64 binary: LoadLibrary/GetProcAddress */
+#include <windows.h>
+#define PLATFORM "win64"
+#define SUFFIX ".dll"
+#define LOAD(path) ((void *)LoadLibraryA(path))
+#define SYMBOL(lib, name) ((void *)GetProcAddress((HMODULE)(lib), name))
+#define LOAD_ERROR() "LoadLibrary failed"
+#else
+#include <dlfcn.h>
+#define PLATFORM "linux64"
+#define SUFFIX ".so"
+#define LOAD(path) dlopen(path, RTLD_NOW | RTLD_LOCAL)
+#define SYMBOL(lib, name) dlsym(lib, name)
+#define LOAD_ERROR() dlerror()
+#endif
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
 
 typedef void *fmi2Component;
 typedef unsigned int fmi2ValueReference;
@@ -71,9 +90,16 @@ static const unsigned VRS[] = {0, 1, 2, 3, 4, 5, 17, 18, 19, 20, 21, 22, 23, 24,
 
 static double now(void)
 {
+#ifdef _WIN32
+    LARGE_INTEGER f, c;
+    QueryPerformanceFrequency(&f);
+    QueryPerformanceCounter(&c);
+    return (double)c.QuadPart / (double)f.QuadPart;
+#else
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
+#endif
 }
 
 static int cmp(const void *a, const void *b)
@@ -84,7 +110,7 @@ static int cmp(const void *a, const void *b)
 
 static void *sym(void *lib, const char *name)
 {
-    void *p = dlsym(lib, name);
+    void *p = SYMBOL(lib, name);
     if (!p) {
         fprintf(stderr, "missing symbol %s\n", name);
         exit(2);
@@ -108,8 +134,8 @@ static void inputs(const char *scenario, double t, double T, double s0_start, do
         u[1] = v40 + t;
         u[2] = torque;
     } else if (!strcmp(scenario, "sweep")) {
-        u[0] = 0.004 + 0.016 * t / T;
-        u[2] = torque;
+        u[0] = 0.010 + 0.003 * t / T;
+        u[2] = 0.2 * torque;
     }
 }
 
@@ -173,10 +199,10 @@ int main(int argc, char **argv)
         }
     }
     fclose(md);
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, model);
-    void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    snprintf(path, sizeof path, "%s/binaries/" PLATFORM "/%s" SUFFIX, dir, model);
+    void *lib = LOAD(path);
     if (!lib) {
-        fprintf(stderr, "dlopen: %s\n", dlerror());
+        fprintf(stderr, "loading %s: %s\n", path, LOAD_ERROR());
         return 2;
     }
     Instantiate_t inst = (Instantiate_t)sym(lib, "fmi2Instantiate");

@@ -136,15 +136,21 @@ def _linux_files(raw: Path, name: str, patch: bool, loader: bool, tmp: Path) -> 
     return {f"binaries/linux64/{k}": v for k, v in files.items()}
 
 
+#: Folders of pythonfmu's FMU left out: its win64 wrapper is neither patched, nor behind our
+#: loader, nor tested here, so the FMU does not advertise that platform (docs/fmu.md).
+UNTESTED_PLATFORMS = ("binaries/win64/", "binaries/darwin64/", "binaries/linux32/",
+                      "binaries/win32/")
+
+
 def _rewrite_zip(src: Path, dst: Path, xml: str, members: dict[str, bytes]) -> None:
-    """``src`` with the model description replaced and ``members`` (name -> bytes) added or
-    replaced."""
+    """``src`` with the model description replaced, ``members`` (name -> bytes) added or
+    replaced and the binaries of :data:`UNTESTED_PLATFORMS` left out."""
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
         for item in zin.infolist():
             data = zin.read(item.filename)
             if item.filename == "modelDescription.xml":
                 data = xml.encode("utf-8")
-            elif item.filename in members:
+            elif item.filename in members or item.filename.startswith(UNTESTED_PLATFORMS):
                 continue
             zout.writestr(item.filename, data, compress_type=zipfile.ZIP_DEFLATED)
         for name, data in members.items():

@@ -8,7 +8,8 @@
 3. ``modelDescription.xml``: the pythonfmu FMU's inputs, outputs and value references, the
    build-time parameters as constants with their values (:mod:`.description`);
 4. the binary is compiled with the C compiler (``cc`` or ``CC``), linked against the C library
-   and libm only, exporting the ``fmi2*`` symbols only; the FMU is validated.
+   and libm only, exporting the ``fmi2*`` symbols only, and cross-compiled for win64 with
+   mingw-w64 when it is installed (importing Windows' own DLLs only); the FMU is validated.
 """
 
 from __future__ import annotations
@@ -150,9 +151,55 @@ def compile_binary(src: Path, out: Path, cc: str | None = None) -> None:
         raise FmuBuildError([f"{' '.join(cmd)} failed:", proc.stderr.strip()], "native FMU build")
 
 
+#: The win64 cross compiler (mingw-w64: ``apt-get install gcc-mingw-w64-x86-64`` on Debian).
+MINGW_CC = "x86_64-w64-mingw32-gcc"
+WIN_CFLAGS = ("-std=c99", "-O3", "-Wall", "-Wextra", "-Werror")
+#: DLLs a win64 binary may import: Windows' own (the C runtime msvcrt.dll ships with Windows).
+WINDOWS_DLLS = frozenset({"kernel32.dll", "msvcrt.dll"})
+
+
+def compile_windows_binary(src: Path, out: Path) -> bool:
+    """Cross-compile the runtime into the win64 DLL ``out`` with mingw-w64 (``MINGW_CC``
+    overrides the compiler).  Returns False, with a warning, when no cross compiler is
+    installed (the FMU then ships linux64 and its sources only).
+
+    Raises
+    ------
+    FmuBuildError
+        The compiler's error output, or a DLL that imports more than Windows' own DLLs.
+    """
+    import warnings
+
+    cc = os.environ.get("MINGW_CC", MINGW_CC)
+    if shutil.which(cc) is None:
+        warnings.warn(f"{cc} not found: the FMU has no win64 binary (Debian: apt-get install "
+                      "gcc-mingw-w64-x86-64; the FMU's sources/ build it elsewhere)", stacklevel=2)
+        return False
+    files = [str(src / s) for s in SOURCES + (DATA_SOURCE,)]
+    cmd = [cc, *WIN_CFLAGS, "-shared", "-static-libgcc", f"-I{src}", *files,
+           "-Wl,--no-undefined", "-o", str(out)]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise FmuBuildError([f"{' '.join(cmd)} failed:", proc.stderr.strip()], "native FMU build")
+    bad = sorted(set(dll_imports(out)) - WINDOWS_DLLS)
+    if bad:
+        raise FmuBuildError([f"{out.name} imports {', '.join(bad)}: only Windows' own DLLs "
+                             f"({', '.join(sorted(WINDOWS_DLLS))}) are allowed"], "native FMU build")
+    return True
+
+
+def dll_imports(path: Path) -> list[str]:
+    """The DLLs a PE binary imports (lower case), read with pefile."""
+    import pefile
+
+    pe = pefile.PE(str(path), fast_load=True)
+    pe.parse_data_directories(directories=[pefile.DIRECTORY_ENTRY["IMAGE_DIRECTORY_ENTRY_IMPORT"]])
+    return sorted({e.dll.decode().lower() for e in getattr(pe, "DIRECTORY_ENTRY_IMPORT", [])})
+
+
 def build_native_fmu(out_dir: str | Path = ".", *, model_file: str | Path | None = None,
                      preset: str | None = "full", modes: int | None = 16,
-                     check: bool = True) -> Path:
+                     check: bool = True, windows: bool = True) -> Path:
     """Write ``out_dir/WheelsetRailNative.fmu`` and return its path.
 
     Parameters
@@ -168,6 +215,9 @@ def build_native_fmu(out_dir: str | Path = ".", *, model_file: str | Path | None
     check : bool
         Validate the FMU (``fmpy.validation`` and our rules); the build fails listing every
         problem.
+    windows : bool
+        Also cross-compile ``binaries/win64`` with mingw-w64 when it is installed (a warning
+        when it is not).
 
     Raises
     ------
@@ -201,11 +251,14 @@ def build_native_fmu(out_dir: str | Path = ".", *, model_file: str | Path | None
             shutil.copyfile(fmi_headers_dir() / f, src / f)
         (src / DATA_SOURCE).write_text(data_source(nm, scan, guid), encoding="utf-8")
         compile_binary(src, tmp / f"{MODEL_IDENTIFIER}.so")
+        win = windows and compile_windows_binary(src, tmp / f"{MODEL_IDENTIFIER}.dll")
         xml = model_description(nm, guid, MODEL_IDENTIFIER, SOURCES + (DATA_SOURCE,))
         fmu = out_dir / f"{MODEL_IDENTIFIER}.fmu"
         with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("modelDescription.xml", xml)
             z.write(tmp / f"{MODEL_IDENTIFIER}.so", f"binaries/linux64/{MODEL_IDENTIFIER}.so")
+            if win:
+                z.write(tmp / f"{MODEL_IDENTIFIER}.dll", f"binaries/win64/{MODEL_IDENTIFIER}.dll")
             for f in sorted(src.iterdir()):
                 z.write(f, f"sources/{f.name}")
             # the model it was built from: for the user, and for fmu-poles' direct solution
