@@ -174,6 +174,9 @@ def test_refused_input_stops_steps_until_corrected(fmu, tmp_path):
     with pytest.raises(FMICallException):
         f.step()
     np.testing.assert_array_equal(f.get("slip_left", "wheel_twist"), before)
+    f.set("torque_excitation", 10.0)  # another variable's valid value leaves v refused
+    with pytest.raises(FMICallException):
+        f.step()
     f.set("v", 12.0)
     f.step()
     for h in (-1e-3, 0.0, float("nan")):

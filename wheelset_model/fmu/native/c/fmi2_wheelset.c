@@ -52,6 +52,7 @@ void wsn_start_values(Instance *c)
     memset(c->x, 0, 2 * (size_t)c->md->m * sizeof(double));
     memset(c->refused, 0, sizeof c->refused);
     c->w.valid = 0;
+    c->w.tracked = 0; /* the poles of the next start point from a full solution */
 }
 
 /* x as the shortest text that reads back as the same double (like Python's repr). */
@@ -100,7 +101,7 @@ const char *wsn_real_problem(const wsn_model *md, fmi2ValueReference vr, double 
 
 int wsn_pending(const Instance *c)
 {
-    for (int i = 0; i < 4; i++)
+    for (int i = 0; i < WSN_VARIABLE_COUNT; i++)
         if (c->refused[i][0])
             return i;
     return -1;

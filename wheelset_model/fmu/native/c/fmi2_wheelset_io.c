@@ -71,9 +71,6 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     return fmi2OK;
 }
 
-/* Slot of the refusal a variable's value clears or sets. */
-static int slot(fmi2ValueReference vr) { return vr <= VR_A ? (int)vr : 3; }
-
 fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
                        const fmi2Real value[])
 {
@@ -99,12 +96,12 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
         }
         const char *problem = wsn_real_problem(c->md, r, x, buf, sizeof buf);
         if (problem) {
-            snprintf(c->refused[slot(r)], sizeof c->refused[0], "%s", problem);
+            snprintf(c->refused[r], sizeof c->refused[0], "%s", problem);
             wsn_log(c, fmi2Error, "refused: %s", problem);
             status = fmi2Error;
             continue;
         }
-        c->refused[slot(r)][0] = '\0';
+        c->refused[r][0] = '\0';
         if (r == VR_S0)
             c->in.s0 = x;
         else if (r == VR_V)
@@ -205,13 +202,13 @@ fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size
             status = fmi2Error;
         } else if (strcmp(s, "linear") == 0) {
             c->in.nonlinear = 0;
-            c->refused[3][0] = '\0';
+            c->refused[VR_CONTACT][0] = '\0';
         } else {
-            snprintf(c->refused[3], sizeof c->refused[0], strcmp(s, "nonlinear") == 0
+            snprintf(c->refused[VR_CONTACT], sizeof c->refused[0], strcmp(s, "nonlinear") == 0
                      ? "contact_model = 'nonlinear': the native FMU has the linear contact "
                        "(eq 27) only; the Python FMU takes 'nonlinear'"
                      : "contact_model = '%s': must be one of ('linear', 'nonlinear')", s);
-            wsn_log(c, fmi2Error, "refused: %s", c->refused[3]);
+            wsn_log(c, fmi2Error, "refused: %s", c->refused[VR_CONTACT]);
             status = fmi2Error;
         }
     }

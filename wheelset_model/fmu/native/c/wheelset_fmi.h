@@ -4,6 +4,7 @@
 
 #include "fmi2Functions.h"
 #include "wheelset_core.h"
+#include "wheelset_data.h"
 
 enum { VR_S0 = 0, VR_V = 1, VR_A = 2, VR_U0 = 3, VR_Y0 = 6, VR_MAX_POLE = 15, VR_STABLE = 16,
        VR_RHO = 21, VR_CONTACT = 37 };
@@ -28,7 +29,7 @@ typedef struct {
     char name[128];
     int logging, mode;
     Inputs in;
-    char refused[4][200]; /* pending refusals: s0 / v / A / other */
+    char refused[WSN_VARIABLE_COUNT][200]; /* pending refusal of each variable (by reference) */
     double *x;
     wsn_work w;
     void *memory;
