@@ -14,9 +14,11 @@ Two instabilities appear, both from the linear model's poles (``max_pole_real``)
 The plot shows |slip − s0| and |twist| on a log scale, where exponential growth is a
 straight line.
 
-usage: python examples/slip_ramp.py [--fmu PATH] [--out DIR] [--stop-time T] [--preset paper|full]
+usage: python examples/slip_ramp.py [--fmu PATH] [--runtime python|native] [--out DIR]
+                                    [--stop-time T] [--preset paper|full]
 
-Without ``--fmu`` the FMU is built into a temporary folder first.
+Without ``--fmu`` the FMU is built into a temporary folder first: WheelsetRail.fmu, or with
+``--runtime native`` WheelsetRailNative.fmu (whose preset is fixed when it is built).
 """
 
 from __future__ import annotations
@@ -45,9 +47,13 @@ def run(fmu: str | Path, stop_time: float = 1.5, step: float = 1e-3, preset: str
                              [0.009, 0.009, 0.014, 0.014])
     # a steady 80 Hz drive-torque ripple (100 N·m) keeps the torsional mode excited
     inputs["torque_excitation"] = 100.0 * np.sin(2 * np.pi * 80.0 * inputs["time"])
+    from wheelset_model.fmu.native.description import split_constants
+
+    # a native FMU has its preset built in: checked, not set
+    start, _ = split_constants(fmu, {"preset": preset, "v": kmh_to_ms(40.0)})
     return fmpy.simulate_fmu(
         str(fmu), start_time=0.0, stop_time=stop_time, step_size=step, output_interval=step,
-        start_values={"preset": preset, "v": kmh_to_ms(40.0)}, input=inputs,
+        start_values=start, input=inputs,
         output=["s0", "slip_left", "wheel_twist", "adhesion_force_left", "stable",
                 "max_pole_real"])
 
@@ -92,7 +98,9 @@ def plot(result, path):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--fmu", help="WheelsetRail.fmu (default: build one)")
+    ap.add_argument("--fmu", help="WheelsetRail.fmu or WheelsetRailNative.fmu (default: build one)")
+    ap.add_argument("--runtime", choices=("python", "native"), default="python",
+                    help="the FMU to build when --fmu is not given")
     ap.add_argument("--out", default=".", help="output folder for the PNG and CSV")
     ap.add_argument("--stop-time", type=float, default=1.5)
     ap.add_argument("--preset", choices=("paper", "full"), default="paper")
@@ -104,8 +112,10 @@ def main(argv=None) -> int:
         if fmu is None:
             sys.path.insert(0, str(ROOT))
             from wheelset_model.fmu import build_fmu
+            from wheelset_model.fmu.native import build_native_fmu
 
-            fmu = build_fmu(ROOT / "fmu_src" / "wheelset_rail.py", tmp)
+            fmu = (build_native_fmu(tmp, preset=a.preset) if a.runtime == "native"
+                   else build_fmu(ROOT / "fmu_src" / "wheelset_rail.py", tmp))
         res = run(fmu, a.stop_time, preset=a.preset)
     plot(res, out / "slip_ramp.png")
     np.savetxt(out / "slip_ramp.csv", np.column_stack([res[n] for n in res.dtype.names]),

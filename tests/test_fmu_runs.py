@@ -199,13 +199,16 @@ def test_reset(wheelset_fmu, tmp_path):
     fmu.close()
 
 
-def test_slip_ramp_example_runs(wheelset_fmu):
+@pytest.mark.parametrize("runtime", ["python", "native"])
+def test_slip_ramp_example_runs(request, runtime):
+    fmu = (request.getfixturevalue("wheelset_fmu") if runtime == "python"
+           else request.getfixturevalue("native_fmus")["paper"])
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples"))
     try:
         import slip_ramp
     finally:
         sys.path.pop(0)
-    res = slip_ramp.run(wheelset_fmu, stop_time=1.0)
+    res = slip_ramp.run(fmu, stop_time=1.0)
     assert bool(res["stable"][0]) and not bool(res["stable"][-1])
     t, tw = res["time"], np.abs(res["wheel_twist"])
     # the resonant twist response grows as the torsional damping falls

@@ -78,6 +78,16 @@ def sweep(t, T):
             "vertical_force_right": 0.0}
 
 
+def slow_crossing(t, T):
+    """s0 through the adhesion peak slowly (2e-6 per step), an 80 Hz torque ripple: the slip
+    pole is born from a pair splitting on the real axis, then crosses 0 (as in
+    examples/slip_ramp.py, where a lost pole once showed as one step of max_pole_real = 0)."""
+    return {"s0": 0.0114 + 0.0006 * t / T, "v": V40,
+            "torque_excitation": 100 * math.sin(2 * math.pi * 80 * t),
+            "vertical_force_left": 1000 * math.sin(2 * math.pi * 40 * t),
+            "vertical_force_right": 0.0}
+
+
 def run_both(path, tmp, preset, h, steps, inputs):
     first = inputs(0.0, steps * h)
     nat = Native(path, tmp, **first)
@@ -107,18 +117,19 @@ def scales(Y):
 
 
 CASES = [(p, h, case) for p in ("full", "paper") for h in (1e-3, 1e-4) for case in ("ramp", "sweep")]
+CASES += [(p, 1e-3, "slow") for p in ("full", "paper")]
 
 
 @pytest.mark.parametrize("preset,h,case", CASES, ids=[f"{p}-{h:g}-{c}" for p, h, c in CASES])
 def test_native_equals_exact_zero_order_hold(native_fmus, tmp_path, preset, h, case):
     steps = 300 if h == 1e-3 else 600
     Yn, Yp, Sn, Sp = run_both(native_fmus[preset], tmp_path, preset, h, steps,
-                              {"ramp": ramp, "sweep": sweep}[case])
+                              {"ramp": ramp, "sweep": sweep, "slow": slow_crossing}[case])
     err = np.abs(Yn[:, :-1] - Yp[:, :-1]).max(axis=0) / scales(Yp)
     assert err.max() <= 1e-5, dict(zip(OUTPUTS, err))
     assert np.abs(Yn[:, -1] - Yp[:, -1]).max() <= 1e-5  # max_pole_real [1/s]
     assert Sn == Sp
-    if case == "sweep":  # the check means something: the run crosses the stability boundary
+    if case != "ramp":  # the check means something: the run crosses the stability boundary
         assert True in Sp and False in Sp
         assert Yp[:, -1].max() > 1.0
 

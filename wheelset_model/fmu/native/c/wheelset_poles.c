@@ -203,7 +203,8 @@ void wsn_inverse_step(const wsn_model *md, const wsn_work *w, wsn_pole *c)
 void wsn_candidate_refine(const wsn_model *md, wsn_work *w, wsn_pole *c, int iterations)
 {
     for (int round = 0; round < 2; round++) {
-        wsn_q_factor(md, w, c->lam);
+        /* the shift just off the value: at an exact (double) pole Q~ would be singular */
+        wsn_q_factor(md, w, c->lam + 1e-9 * (1.0 + cabs(c->lam)) * (1.0 + 0.5 * I));
         for (int it = 0; it < iterations; it++) {
             wsn_inverse_step(md, w, c);
             direct_update(md, w, c);
@@ -328,6 +329,8 @@ static int tracked_maximum(const wsn_model *md, wsn_work *w, double *mr)
             /* still not known well enough: near a double pole the first-order bound is far
              * larger than the error of the converged value; such a pole decides nothing while
              * it lies a margin left of the largest real part, else start again */
+            if (!isfinite(creal(c->lam)) || !isfinite(cimag(c->lam)))
+                return -1; /* the refinement broke down: start again from a full solution */
             if (creal(c->lam) + c->err >= lower && c->err > md->pole_tolerance) {
                 if (creal(c->lam) < lower - md->undecided_margin)
                     continue;
