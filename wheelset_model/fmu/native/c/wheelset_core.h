@@ -111,6 +111,7 @@ double _Complex wsn_cdot(const double _Complex *a, const double _Complex *b, siz
 double wsn_cnorm(const double _Complex *a, size_t m);
 void wsn_candidate_products(const wsn_model *md, wsn_work *w, wsn_pole *c);
 void wsn_candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c);
+void wsn_direct_update(const wsn_model *md, wsn_work *w, wsn_pole *c);
 void wsn_inverse_step(const wsn_model *md, const wsn_work *w, wsn_pole *c);
 void wsn_candidate_refine(const wsn_model *md, wsn_work *w, wsn_pole *c, int iterations);
 int wsn_reseed_candidate(const wsn_model *md, wsn_work *w, const wsn_pole *keep, wsn_pole *lost);

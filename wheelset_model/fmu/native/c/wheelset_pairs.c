@@ -80,7 +80,7 @@ int wsn_reseed_candidate(const wsn_model *md, wsn_work *w, const wsn_pole *keep,
         lost->w[i] = 1.0 - 0.29 * (double)(i % 7);
     }
     wsn_q_factor(md, w, sigma);
-    for (int it = 0; it < 8; it++) {
+    for (int it = 0; it < 5; it++) {
         cplx a = wsn_cdot(hk, lost->v, m) / dv, b = conj(wsn_cdot(lost->w, gk, m) / dw);
         for (size_t i = 0; i < m; i++) {
             lost->v[i] -= a * keep->v[i];
@@ -89,8 +89,7 @@ int wsn_reseed_candidate(const wsn_model *md, wsn_work *w, const wsn_pole *keep,
         wsn_inverse_step(md, w, lost);
     }
     lost->lam = sigma;
-    wsn_candidate_products(md, w, lost);
-    wsn_candidate_update(md, w, lost);
+    wsn_direct_update(md, w, lost); /* the value of the vectors found, the partner's */
     wsn_candidate_refine(md, w, lost, 2);
     return cabs(lost->lam - keep->lam) <= md->duplicate_tolerance * (1.0 + cabs(keep->lam)) ? -1 : 0;
 }

@@ -147,7 +147,7 @@ void wsn_candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
 /* Inverse iteration at the current point from the candidate's vectors and value. */
 /* Rayleigh functional and residual bound of c from the assembled B(p), K(p) (without the piece
  * products: inside the inverse iteration only the vectors change). */
-static void direct_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
+void wsn_direct_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
 {
     size_t m = (size_t)md->m;
     cplx *Bv = c->Pv, *Kv = c->Pv + m; /* scratch: the products are formed again after */
@@ -207,7 +207,7 @@ void wsn_candidate_refine(const wsn_model *md, wsn_work *w, wsn_pole *c, int ite
         wsn_q_factor(md, w, c->lam + 1e-9 * (1.0 + cabs(c->lam)) * (1.0 + 0.5 * I));
         for (int it = 0; it < iterations; it++) {
             wsn_inverse_step(md, w, c);
-            direct_update(md, w, c);
+            wsn_direct_update(md, w, c);
             if (c->err <= md->pole_tolerance)
                 break;
         }
