@@ -88,6 +88,20 @@ def slow_crossing(t, T):
             "vertical_force_right": 0.0}
 
 
+def braking(t, T):
+    """Braking across the adhesion peak (s0 from -0.010 to -0.013 at 40 km/h)."""
+    return {"s0": -0.010 - 0.003 * t / T, "v": V40,
+            "torque_excitation": 50 * math.sin(2 * math.pi * 15 * t),
+            "vertical_force_left": 500 * math.sin(2 * math.pi * 31 * t), "vertical_force_right": 0.0}
+
+
+def high_speed(t, T):
+    """200 -> 230 km/h with s0 ramping: the gyroscopic and creep terms change most."""
+    return {"s0": 0.002 + 0.002 * t / T, "v": kmh_to_ms(200) + kmh_to_ms(30) * t / T,
+            "torque_excitation": 300 * math.sin(2 * math.pi * 15 * t),
+            "vertical_force_left": 500 * math.sin(2 * math.pi * 31 * t), "vertical_force_right": 0.0}
+
+
 def run_both(path, tmp, preset, h, steps, inputs):
     first = inputs(0.0, steps * h)
     nat = Native(path, tmp, **first)
@@ -118,18 +132,20 @@ def scales(Y):
 
 CASES = [(p, h, case) for p in ("full", "paper") for h in (1e-3, 1e-4) for case in ("ramp", "sweep")]
 CASES += [(p, 1e-3, "slow") for p in ("full", "paper")]
+CASES += [("full", 1e-3, "braking"), ("full", 1e-3, "high_speed")]
 
 
 @pytest.mark.parametrize("preset,h,case", CASES, ids=[f"{p}-{h:g}-{c}" for p, h, c in CASES])
 def test_native_equals_exact_zero_order_hold(native_fmus, tmp_path, preset, h, case):
     steps = 300 if h == 1e-3 else 600
     Yn, Yp, Sn, Sp = run_both(native_fmus[preset], tmp_path, preset, h, steps,
-                              {"ramp": ramp, "sweep": sweep, "slow": slow_crossing}[case])
+                              {"ramp": ramp, "sweep": sweep, "slow": slow_crossing,
+                               "braking": braking, "high_speed": high_speed}[case])
     err = np.abs(Yn[:, :-1] - Yp[:, :-1]).max(axis=0) / scales(Yp)
     assert err.max() <= 1e-5, dict(zip(OUTPUTS, err))
     assert np.abs(Yn[:, -1] - Yp[:, -1]).max() <= 1e-5  # max_pole_real [1/s]
     assert Sn == Sp
-    if case != "ramp":  # the check means something: the run crosses the stability boundary
+    if case not in ("ramp", "high_speed"):  # the run crosses the stability boundary
         assert True in Sp and False in Sp
         assert Yp[:, -1].max() > 1.0
 
