@@ -226,3 +226,13 @@ def test_rational_approximation_order_and_stability():
     assert np.abs(method.stability(1j * y, method.ORDER, g)).max() <= 1 + 1e-12  # A-stable
     assert abs(method.stability(-1e9, method.ORDER, g)) < 1e-8  # L-stable
     assert method.substeps(1e-3) == 3 and method.substeps(1e-4) == 1
+
+
+def test_the_reports_check_against_exact_zoh(native_fmus):
+    """``analysis.native_check`` (the report's native-FMU section) on the ramp, both steps."""
+    from wheelset_model.analysis.native_check import native_against_exact
+
+    for h in (1e-3, 1e-4):
+        r = native_against_exact(native_fmus["full"], h=h, steps=200)
+        assert r["output_error"] <= 1e-5 and r["pole_error"] <= 1e-5 and r["stable_identical"]
+        assert r["output_error"] > 0  # a different integrator: not the same numbers by accident

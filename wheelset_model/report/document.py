@@ -16,6 +16,7 @@ import numpy as np
 from wheelset_model.published import (TABLE1_ELASTIC, TABLE1_ROWS, TABLE1_VISCOELASTIC, TABLE2, TABLE2_STABLE,
                         TABLE2_SPEED_KMH)
 from wheelset_model.units import kmh_to_ms, ms_to_kmh
+from wheelset_model.report.native import native_fmu_section
 
 
 def _md_table(head, rows):
@@ -84,6 +85,7 @@ def write_report(out: str | Path, model_file=None, quick: bool = False, quiet: b
     md += _table2(S, step) + _sweeps(S, out, quick, step)
     lines, ident, ident_v = _fmu_section(out, model_file, quick, step) if fmu else ([], None, None)
     md += lines + _root_loci(S, out, quick, ident, ident_v, step)
+    md += native_fmu_section(out, model_file, step) if fmu else []
     md += control_section(out, model_file, quick=quick, fmu=fmu, step=step)
     path = out / "report.md"
     path.write_text("\n".join(md) + "\n")

@@ -1,0 +1,77 @@
+"""The native FMU against the Python FMU's runtime with exact zero-order hold, on a run with s0
+and v changing at every step (the report's check; the tests hold the full set of runs)."""
+
+from __future__ import annotations
+
+import math
+import tempfile
+
+import numpy as np
+
+from wheelset_model.fmu import interface as spec
+from wheelset_model.rail.linear_model import OUTPUTS
+from wheelset_model.units import kmh_to_ms
+
+#: Outputs compared (the Real ones) and the wheel-centre displacements, which share one scale.
+COMPARED = OUTPUTS + ("max_pole_real",)
+_DISPLACEMENTS = slice(5, 9)
+
+
+def ramp_inputs(t: float, T: float) -> dict:
+    """s0 0.005 -> 0.007 over the run, v from 40 km/h at 1 m/s², a 500 N·m torque and a 2 kN
+    vertical force [SI]."""
+    return {"s0": 0.005 + 0.002 * t / T, "v": kmh_to_ms(40.0) + t,
+            "torque_excitation": 500 * math.sin(2 * math.pi * 15 * t),
+            "vertical_force_left": 2000 * math.sin(2 * math.pi * 60 * t),
+            "vertical_force_right": 0.0}
+
+
+def native_against_exact(fmu_path, preset: str = "full", h: float = 1e-3, steps: int = 300,
+                         inputs=ramp_inputs) -> dict:
+    """Step the native FMU (fmpy) and ``CoSimulation`` with ``discretisation = "exact"`` side by
+    side with the same inputs at every step.
+
+    Returns
+    -------
+    dict
+        ``output_error``: the largest difference of a Real output over its peak (the four
+        displacements share the largest of their peaks) [1]; ``pole_error``: largest
+        |Δ max_pole_real| [1/s]; ``stable_identical`` (bool); ``steps``, ``h`` [s].
+    """
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    first = inputs(0.0, steps * h)
+    sim = spec.build_simulation({**spec.defaults(), "preset": preset, "discretisation": "exact",
+                                 **first})
+    with tempfile.TemporaryDirectory() as tmp:
+        d = extract(str(fmu_path), tmp)
+        md = read_model_description(d)
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        f = FMU2Slave(guid=md.guid, unzipDirectory=d,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="check")
+        f.instantiate()
+        f.setupExperiment(startTime=0.0)
+        f.enterInitializationMode()
+        f.setReal([vr[k] for k in first], list(first.values()))
+        f.exitInitializationMode()
+        Yn, Yp, same = [], [], True
+        for i in range(steps):
+            u = inputs(i * h, steps * h)
+            f.setReal([vr[k] for k in u], list(u.values()))
+            f.doStep(currentCommunicationPoint=i * h, communicationStepSize=h)
+            Yn.append(f.getReal([vr[k] for k in COMPARED]))
+            stable = bool(f.getBoolean([vr["stable"]])[0])
+            sim.set_inputs(**u)
+            sim.step(h)
+            out = sim.outputs()
+            Yp.append([out[k] for k in COMPARED])
+            same &= stable == out["stable"]
+        f.terminate()
+        f.freeInstance()
+    Yn, Yp = np.array(Yn), np.array(Yp)
+    peaks = np.abs(Yp[:, :-1]).max(axis=0)
+    peaks[_DISPLACEMENTS] = peaks[_DISPLACEMENTS].max()
+    err = np.abs(Yn[:, :-1] - Yp[:, :-1]).max(axis=0) / np.maximum(peaks, 1e-300)
+    return {"output_error": float(err.max()), "pole_error": float(np.abs(Yn[:, -1] - Yp[:, -1]).max()),
+            "stable_identical": bool(same), "steps": steps, "h": h}
