@@ -64,6 +64,51 @@ def native_fmus(tmp_path_factory):
             for p in ("full", "paper")}
 
 
+class FmuInstance:
+    """An FMU of either runtime under fmpy's low-level API, initialised with ``start`` values,
+    variables by name; :meth:`step` keeps the communication time."""
+
+    def __init__(self, path, tmp, name="a", **start):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.dir = extract(str(path), str(tmp / name))
+        md = read_model_description(self.dir)
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.types = {v.name: v.type for v in md.modelVariables}
+        self.f = FMU2Slave(guid=md.guid, unzipDirectory=self.dir,
+                           modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        self.f.instantiate()
+        self.f.setupExperiment(startTime=0.0)
+        self.f.enterInitializationMode()
+        for k, v in start.items():
+            self.set(k, v)
+        self.f.exitInitializationMode()
+        self.t = 0.0
+
+    def set(self, name, value):
+        from wheelset_model.analysis.cosim import set_variable
+
+        set_variable(self.f, self.types[name], self.vr[name], value)
+
+    def get(self, *names):
+        import numpy as np
+
+        return np.array(self.f.getReal([self.vr[n] for n in names]))
+
+    def stable(self) -> bool:
+        return bool(self.f.getBoolean([self.vr["stable"]])[0])
+
+    def step(self, h=1e-3, n=1):
+        for _ in range(n):
+            self.f.doStep(currentCommunicationPoint=self.t, communicationStepSize=h)
+            self.t += h
+
+    def close(self):
+        self.f.terminate()
+        self.f.freeInstance()
+
+
 # -- a compiled FMI host ----------------------------------------------------------------------
 
 class CHost:

@@ -8,49 +8,13 @@ import numpy as np
 import pytest
 
 fmpy = pytest.importorskip("fmpy")
-from fmpy import extract, read_model_description  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
-from fmpy.fmi2 import FMU2Slave  # noqa: E402
 
+from conftest import FmuInstance as Fmu  # noqa: E402
 from wheelset_model.fmu import interface as spec  # noqa: E402
 from wheelset_model.units import kmh_to_ms  # noqa: E402
 
 V40 = kmh_to_ms(40)
-
-
-class Fmu:
-    def __init__(self, path, tmp, name="a", **start):
-        self.dir = extract(str(path), str(tmp / name))
-        md = read_model_description(self.dir)
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.types = {v.name: v.type for v in md.modelVariables}
-        self.f = FMU2Slave(guid=md.guid, unzipDirectory=self.dir, modelIdentifier="WheelsetRail",
-                           instanceName=name)
-        self.f.instantiate()
-        self.f.setupExperiment(startTime=0.0)
-        self.f.enterInitializationMode()
-        for k, v in start.items():
-            self.set(k, v)
-        self.f.exitInitializationMode()
-        self.t = 0.0
-
-    def set(self, name, value):
-        vr = [self.vr[name]]
-        {"Real": lambda: self.f.setReal(vr, [value]), "String": lambda: self.f.setString(vr, [value]),
-         "Integer": lambda: self.f.setInteger(vr, [value]),
-         "Boolean": lambda: self.f.setBoolean(vr, [value])}[self.types[name]]()
-
-    def get(self, *names):
-        return np.array(self.f.getReal([self.vr[n] for n in names]))
-
-    def step(self, h=1e-3, n=1):
-        for _ in range(n):
-            self.f.doStep(currentCommunicationPoint=self.t, communicationStepSize=h)
-            self.t += h
-
-    def close(self):
-        self.f.terminate()
-        self.f.freeInstance()
 
 
 def test_simulate_fmu_reports_instability(wheelset_fmu):

@@ -19,9 +19,7 @@ import numpy as np
 import pytest
 
 fmpy = pytest.importorskip("fmpy")
-from fmpy import extract, read_model_description  # noqa: E402
-from fmpy.fmi2 import FMU2Slave  # noqa: E402
-
+from conftest import FmuInstance  # noqa: E402
 from wheelset_model.fmu import interface as spec  # noqa: E402
 from wheelset_model.fmu.native import export, method  # noqa: E402
 from wheelset_model.rail.adhesion import ADHESION_PRESETS, adhesion_coefficient, adhesion_slope  # noqa: E402
@@ -29,37 +27,8 @@ from wheelset_model.rail.linear_model import OUTPUTS  # noqa: E402
 from wheelset_model.units import kmh_to_ms  # noqa: E402
 
 V40 = kmh_to_ms(40)
-INPUT_NAMES = ("s0", "v", "torque_excitation", "vertical_force_left", "vertical_force_right")
 OUT = OUTPUTS + ("max_pole_real",)
 DISPLACEMENTS = slice(5, 9)
-
-
-class Native:
-    """The native FMU under fmpy's low-level API."""
-
-    def __init__(self, path, tmp, name="n", **start):
-        self.dir = extract(str(path), str(tmp / name))
-        md = read_model_description(self.dir)
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.f = FMU2Slave(guid=md.guid, unzipDirectory=self.dir,
-                           modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-        self.f.instantiate()
-        self.f.setupExperiment(startTime=0.0)
-        self.f.enterInitializationMode()
-        for k, v in start.items():
-            self.f.setReal([self.vr[k]], [v])
-        self.f.exitInitializationMode()
-
-    def set(self, values: dict):
-        self.f.setReal([self.vr[k] for k in values], list(values.values()))
-
-    def outputs(self):
-        return np.array(self.f.getReal([self.vr[k] for k in OUT])), \
-            bool(self.f.getBoolean([self.vr["stable"]])[0])
-
-    def close(self):
-        self.f.terminate()
-        self.f.freeInstance()
 
 
 def ramp(t, T):
@@ -104,17 +73,17 @@ def high_speed(t, T):
 
 def run_both(path, tmp, preset, h, steps, inputs):
     first = inputs(0.0, steps * h)
-    nat = Native(path, tmp, **first)
+    nat = FmuInstance(path, tmp, "n", **first)
     sim = spec.build_simulation({**spec.defaults(), "preset": preset, "discretisation": "exact",
                                  **first})
     Yn, Yp, Sn, Sp = [], [], [], []
     for i in range(steps):
         u = inputs(i * h, steps * h)
-        nat.set(u)
-        nat.f.doStep(currentCommunicationPoint=i * h, communicationStepSize=h)
-        y, s = nat.outputs()
-        Yn.append(y)
-        Sn.append(s)
+        for k, v in u.items():
+            nat.set(k, v)
+        nat.step(h)
+        Yn.append(nat.get(*OUT))
+        Sn.append(nat.stable())
         sim.set_inputs(**u)
         sim.step(h)
         out = sim.outputs()

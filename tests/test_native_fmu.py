@@ -4,7 +4,6 @@ environment, the sanitizers, and fmpy under another Python version."""
 
 from __future__ import annotations
 
-import math
 import os
 import shutil
 import subprocess
@@ -15,12 +14,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import FmuInstance as Native
 from conftest import host_table
 
 fmpy = pytest.importorskip("fmpy")
-from fmpy import extract, read_model_description  # noqa: E402
+from fmpy import read_model_description  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
-from fmpy.fmi2 import FMU2Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from wheelset_model.fmu import interface as spec  # noqa: E402
@@ -28,40 +27,6 @@ from wheelset_model.fmu.native import export  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 on_linux = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="linux64 binary")
-
-
-class Native:
-    def __init__(self, path, tmp, name="a", logger=None, **start):
-        self.dir = extract(str(path), str(tmp / name))
-        md = read_model_description(self.dir)
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.f = FMU2Slave(guid=md.guid, unzipDirectory=self.dir,
-                           modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-        self.f.instantiate()
-        self.f.setupExperiment(startTime=0.0)
-        self.f.enterInitializationMode()
-        for k, v in start.items():
-            self.set(k, v)
-        self.f.exitInitializationMode()
-        self.t = 0.0
-
-    def set(self, name, value):
-        if isinstance(value, str):
-            self.f.setString([self.vr[name]], [value])
-        else:
-            self.f.setReal([self.vr[name]], [value])
-
-    def get(self, *names):
-        return np.array(self.f.getReal([self.vr[n] for n in names]))
-
-    def step(self, h=1e-3, n=1):
-        for _ in range(n):
-            self.f.doStep(currentCommunicationPoint=self.t, communicationStepSize=h)
-            self.t += h
-
-    def close(self):
-        self.f.terminate()
-        self.f.freeInstance()
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,6 @@ and v changing at every step (the report's check; the tests hold the full set of
 from __future__ import annotations
 
 import math
-import tempfile
 
 import numpy as np
 
@@ -38,37 +37,28 @@ def native_against_exact(fmu_path, preset: str = "full", h: float = 1e-3, steps:
         displacements share the largest of their peaks) [1]; ``pole_error``: largest
         |Δ max_pole_real| [1/s]; ``stable_identical`` (bool); ``steps``, ``h`` [s].
     """
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
+    from wheelset_model.analysis.identification import FmuSession
 
     first = inputs(0.0, steps * h)
     sim = spec.build_simulation({**spec.defaults(), "preset": preset, "discretisation": "exact",
                                  **first})
-    with tempfile.TemporaryDirectory() as tmp:
-        d = extract(str(fmu_path), tmp)
-        md = read_model_description(d)
-        vr = {v.name: v.valueReference for v in md.modelVariables}
-        f = FMU2Slave(guid=md.guid, unzipDirectory=d,
-                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="check")
-        f.instantiate()
-        f.setupExperiment(startTime=0.0)
-        f.enterInitializationMode()
-        f.setReal([vr[k] for k in first], list(first.values()))
-        f.exitInitializationMode()
-        Yn, Yp, same = [], [], True
+    session = FmuSession(fmu_path, first, h, name="check")
+    Yn, Yp, same = [], [], True
+    try:
         for i in range(steps):
             u = inputs(i * h, steps * h)
-            f.setReal([vr[k] for k in u], list(u.values()))
-            f.doStep(currentCommunicationPoint=i * h, communicationStepSize=h)
-            Yn.append(f.getReal([vr[k] for k in COMPARED]))
-            stable = bool(f.getBoolean([vr["stable"]])[0])
+            for k, v in u.items():
+                session.set(k, v)
+            session.do_step()
+            Yn.append([session.get(k) for k in COMPARED])
+            stable = bool(session.fmu.getBoolean([session.vr["stable"]])[0])
             sim.set_inputs(**u)
             sim.step(h)
             out = sim.outputs()
             Yp.append([out[k] for k in COMPARED])
             same &= stable == out["stable"]
-        f.terminate()
-        f.freeInstance()
+    finally:
+        session.close()
     Yn, Yp = np.array(Yn), np.array(Yp)
     peaks = np.abs(Yp[:, :-1]).max(axis=0)
     peaks[_DISPLACEMENTS] = peaks[_DISPLACEMENTS].max()
