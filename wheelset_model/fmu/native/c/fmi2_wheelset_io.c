@@ -32,6 +32,34 @@ static const char *string_constant(fmi2ValueReference vr)
     return NULL;
 }
 
+#define CONSTANT_TEXT "a constant of this FMU, fixed when it was built (rebuild to change it)"
+
+static void refuse_constant(Instance *c, fmi2ValueReference vr)
+{
+    wsn_log(c, fmi2Error, "refused: %s is " CONSTANT_TEXT, vr_name(vr));
+}
+
+/* A fixed parameter may be set until fmi2ExitInitializationMode; 1 (logged) when too late. */
+static int past_initialisation(Instance *c, fmi2ValueReference vr)
+{
+    if (c->mode == MODE_INSTANTIATED || c->mode == MODE_INIT)
+        return 0;
+    wsn_log(c, fmi2Error, "refused: %s is a fixed parameter: set it before "
+            "fmi2ExitInitializationMode", vr_name(vr));
+    return 1;
+}
+
+/* The poles of the current inputs (for max_pole_real and stable); 0, or -1 logged. */
+static int poles_now(Instance *c, const char *what)
+{
+    wsn_ensure_model(c);
+    if (wsn_poles(c->md, &c->w) == 0)
+        return 0;
+    wsn_log(c, fmi2Error, "%s: the eigenvalue iteration did not converge at s0 = %g, v = %g m/s",
+            what, c->in.s0, c->in.v);
+    return -1;
+}
+
 /* ---- Real ---------------------------------------------------------------------------------- */
 
 fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
@@ -54,12 +82,8 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
             }
             value[i] = y[r - VR_Y0];
         } else if (r == VR_MAX_POLE) {
-            wsn_ensure_model(c);
-            if (wsn_poles(c->md, &c->w) != 0) {
-                wsn_log(c, fmi2Error, "max_pole_real: the eigenvalue iteration did not converge "
-                        "at s0 = %g, v = %g m/s", c->in.s0, c->in.v);
+            if (poles_now(c, "max_pole_real") != 0)
                 return fmi2Error;
-            }
             value[i] = c->w.max_real;
         } else if (r == VR_RHO) {
             value[i] = c->in.rho;
@@ -82,15 +106,14 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
         double x = value[i], dummy;
         int is_input = r < VR_U0 + WSN_INPUTS;
         if (!is_input && r != VR_RHO) {
-            wsn_log(c, fmi2Error, "refused: %s is %s", vr_name(r), real_constant(r, &dummy)
-                    ? "a constant of this FMU, fixed when it was built (rebuild to change it)"
-                    : "not a settable Real variable");
+            if (real_constant(r, &dummy))
+                refuse_constant(c, r);
+            else
+                wsn_log(c, fmi2Error, "refused: %s is not a settable Real variable", vr_name(r));
             status = fmi2Error;
             continue;
         }
-        if (r == VR_RHO && c->mode != MODE_INSTANTIATED && c->mode != MODE_INIT) {
-            wsn_log(c, fmi2Error, "refused: rho_ad is a fixed parameter: set it before "
-                    "fmi2ExitInitializationMode");
+        if (r == VR_RHO && past_initialisation(c, r)) {
             status = fmi2Error;
             continue;
         }
@@ -136,8 +159,7 @@ fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
 {
     (void)value;
     for (size_t i = 0; i < nvr; i++)
-        wsn_log(comp, fmi2Error, "refused: %s is a constant of this FMU, fixed when it was built "
-                "(rebuild to change it)", vr_name(vr[i]));
+        refuse_constant(comp, vr[i]);
     return nvr ? fmi2Error : fmi2OK;
 }
 
@@ -150,11 +172,8 @@ fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], siz
             wsn_log(c, fmi2Error, "fmi2GetBoolean: value reference %u is not a Boolean", vr[i]);
             return fmi2Error;
         }
-        wsn_ensure_model(c);
-        if (wsn_poles(c->md, &c->w) != 0) {
-            wsn_log(c, fmi2Error, "stable: the eigenvalue iteration did not converge");
+        if (poles_now(c, "stable") != 0)
             return fmi2Error;
-        }
         value[i] = c->w.stable ? fmi2True : fmi2False;
     }
     return fmi2OK;
@@ -193,12 +212,9 @@ fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size
     for (size_t i = 0; i < nvr; i++) {
         const char *s = value[i] ? value[i] : "(null)";
         if (vr[i] != VR_CONTACT) {
-            wsn_log(c, fmi2Error, "refused: %s is a constant of this FMU, fixed when it was built "
-                    "(rebuild to change it)", vr_name(vr[i]));
+            refuse_constant(c, vr[i]);
             status = fmi2Error;
-        } else if (c->mode != MODE_INSTANTIATED && c->mode != MODE_INIT) {
-            wsn_log(c, fmi2Error, "refused: contact_model is a fixed parameter: set it before "
-                    "fmi2ExitInitializationMode");
+        } else if (past_initialisation(c, vr[i])) {
             status = fmi2Error;
         } else if (strcmp(s, "linear") == 0) {
             c->in.nonlinear = 0;
