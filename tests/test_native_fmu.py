@@ -301,7 +301,7 @@ def test_runtime_under_address_and_undefined_behaviour_sanitizers(fmu, tmp_path)
 def _other_python():
     """An interpreter of another minor version than this one (pyenv's, or on PATH)."""
     here = f"{sys.version_info.major}.{sys.version_info.minor}"
-    root = Path.home() / ".pyenv" / "versions"
+    root = Path(os.environ.get("PYENV_ROOT", Path.home() / ".pyenv")) / "versions"
     for v in ("3.12", "3.13", "3.10"):
         if v == here:
             continue

@@ -20,12 +20,12 @@ normal-load rows times μ0 (eq 27 with the actual normal load, ``docs/nonlinear.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from wheelset_model.errors import WheelsetError
+from wheelset_model.rail.adhesion import AdhesionLaw, adhesion_coefficient, adhesion_slope
 from wheelset_model.rail.linear_model import LinearWheelsetModel
 from wheelset_model.rail.statespace import first_order
 from wheelset_model.rail.terms import OperatingPoint, contact_terms
@@ -96,15 +96,11 @@ class NativeModel:
     # -- the model rebuilt from the pieces (what the C code computes) -----------------------
 
     def coefficients(self, s0: float, v: float, rho: float | None = None) -> dict:
-        """μ0, dμ/ds [1], b11 [N·s/m], 1/v [s/m], ω0 [rad/s] at (s0 [1], v [m/s])."""
-        law = dict(self.law, rho=self.law["rho"] if rho is None else rho)
-        x = s0 / law["rho"]
-        e = math.exp(-law["b"] * v * abs(s0))
-        shape = math.atan(x) + x / (1.0 + x * x)
-        mu = 2.0 / math.pi * (law["a"] * e + law["c"]) * shape
-        df = -law["a"] * law["b"] * v * math.copysign(1.0, s0) * e if s0 else 0.0
-        slope = 2.0 / math.pi * (df * shape + (law["a"] * e + law["c"]) * 2.0
-                                 / (1.0 + x * x) ** 2 / law["rho"])
+        """μ0, dμ/ds [1], b11 [N·s/m], 1/v [s/m], ω0 [rad/s] at (s0 [1], v [m/s]): the
+        library's adhesion law (eqs 20, 26) with this model's constants."""
+        law = AdhesionLaw(a=self.law["a"], b=self.law["b"] / KMH_PER_MS, c=self.law["c"],
+                          rho=self.law["rho"] if rho is None else rho)
+        mu, slope = float(adhesion_coefficient(s0, v, law)), float(adhesion_slope(s0, v, law))
         return {"mu0": mu, "slope": slope, "b11": self.normal_load * slope / v,
                 "inv_v": 1.0 / v, "omega0": self.spin_per_speed * v}
 
