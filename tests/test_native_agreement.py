@@ -71,14 +71,31 @@ def high_speed(t, T):
             "vertical_force_left": 500 * math.sin(2 * math.pi * 31 * t), "vertical_force_right": 0.0}
 
 
+def speed_ramp(t, T):
+    """Nonlinear contact: v ramping at 1 m/s², an 800 N·m torque sinusoid (slip swings of about
+    ±2e-3 about s0 = 0.009, where the law's curvature shows), a 2 kN vertical force."""
+    return {"contact_model": "nonlinear", "s0": 0.009, "v": V40 + t,
+            "torque_excitation": 800 * math.sin(2 * math.pi * 15 * t),
+            "vertical_force_left": 2000 * math.sin(2 * math.pi * 60 * t),
+            "vertical_force_right": 0.0}
+
+
+def nonlinear_sweep(t, T):
+    """Nonlinear contact with s0 swept across the adhesion peak (the linearisation's slip pole
+    crosses the axis, so ``stable`` changes) and the slip growing on the falling branch."""
+    return {**sweep(t, T), "contact_model": "nonlinear"}
+
+
 def run_both(path, tmp, preset, h, steps, inputs):
     first = inputs(0.0, steps * h)
     nat = FmuInstance(path, tmp, "n", **first)
     sim = spec.build_simulation({**spec.defaults(), "preset": preset, "discretisation": "exact",
                                  **first})
+    first.pop("contact_model", None)
     Yn, Yp, Sn, Sp = [], [], [], []
     for i in range(steps):
         u = inputs(i * h, steps * h)
+        u.pop("contact_model", None)
         for k, v in u.items():
             nat.set(k, v)
         nat.step(h)
@@ -102,6 +119,8 @@ def scales(Y):
 CASES = [(p, h, case) for p in ("full", "paper") for h in (1e-3, 1e-4) for case in ("ramp", "sweep")]
 CASES += [(p, 1e-3, "slow") for p in ("full", "paper")]
 CASES += [("full", 1e-3, "braking"), ("full", 1e-3, "high_speed")]
+CASES += [(p, h, "nonlinear") for p in ("full", "paper") for h in (1e-3, 1e-4)]
+CASES += [(p, 1e-3, "nonlinear_sweep") for p in ("full", "paper")]
 
 
 @pytest.mark.parametrize("preset,h,case", CASES, ids=[f"{p}-{h:g}-{c}" for p, h, c in CASES])
@@ -109,12 +128,13 @@ def test_native_equals_exact_zero_order_hold(native_fmus, tmp_path, preset, h, c
     steps = 300 if h == 1e-3 else 600
     Yn, Yp, Sn, Sp = run_both(native_fmus[preset], tmp_path, preset, h, steps,
                               {"ramp": ramp, "sweep": sweep, "slow": slow_crossing,
-                               "braking": braking, "high_speed": high_speed}[case])
+                               "braking": braking, "high_speed": high_speed,
+                               "nonlinear": speed_ramp, "nonlinear_sweep": nonlinear_sweep}[case])
     err = np.abs(Yn[:, :-1] - Yp[:, :-1]).max(axis=0) / scales(Yp)
     assert err.max() <= 1e-5, dict(zip(OUTPUTS, err))
     assert np.abs(Yn[:, -1] - Yp[:, -1]).max() <= 1e-5  # max_pole_real [1/s]
     assert Sn == Sp
-    if case not in ("ramp", "high_speed"):  # the run crosses the stability boundary
+    if case not in ("ramp", "high_speed", "nonlinear"):  # the run crosses the boundary
         assert True in Sp and False in Sp
         assert Yp[:, -1].max() > 1.0
 
@@ -129,9 +149,9 @@ def core_lib(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("core")
     src = export.c_source_dir()
     lib = tmp / "core.so"
-    subprocess.run([cc, *export.CFLAGS, "-shared", f"-I{src}", str(src / "wheelset_core.c"),
-                    str(src / "wheelset_eigen.c"), "-fvisibility=default", "-o", str(lib), "-lm"],
-                   check=True)
+    files = [str(src / f) for f in ("wheelset_core.c", "wheelset_contact.c", "wheelset_eigen.c")]
+    subprocess.run([cc, *export.CFLAGS, "-shared", f"-I{src}", *files, "-fvisibility=default",
+                    "-o", str(lib), "-lm"], check=True)
     return ctypes.CDLL(str(lib))
 
 

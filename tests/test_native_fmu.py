@@ -99,7 +99,6 @@ BAD = [
     ("A", 0.1, "A = 0.1: the native FMU models the elastic shaft only"),
     ("torque_excitation", float("nan"), "torque_excitation = nan: must be a finite number"),
     ("rho_ad", 0.0, "rho_ad = 0: must be > 0"),
-    ("contact_model", "nonlinear", "contact_model = 'nonlinear': the native FMU has the linear"),
     ("contact_model", "cubic", "contact_model = 'cubic': must be one of"),
 ]
 
@@ -151,14 +150,51 @@ def test_refused_input_stops_steps_until_corrected(fmu, tmp_path):
     f.close()
 
 
-def test_slip_runaway_is_an_error_and_the_state_stays(fmu, tmp_path):
-    f = Native(fmu, tmp_path, s0=0.014)
+@pytest.mark.parametrize("contact", ["linear", "nonlinear"])
+def test_slip_runaway_is_an_error_and_the_state_stays(fmu, tmp_path, capsys, contact):
+    f = Native(fmu, tmp_path, s0=0.014, contact_model=contact)
     f.set("torque_excitation", 1e4)
     with pytest.raises(FMICallException):
         f.step(1e-3, 3000)
-    y = f.get("slip_left", "slip_right", "wheel_twist")
+    y = f.get("slip_left", "slip_right", "wheel_twist", "adhesion_force_left")
     assert np.all(np.isfinite(y)) and abs(y[0]) < 1 and abs(y[1]) < 1
+    out = capsys.readouterr().out
+    assert "slip run-away at t = " in out and "(the state is left at the start of the step)" in out
+    if contact == "nonlinear":  # the Python runtime's message: which wheel and why
+        assert "the wheel spins up (s >= 1): the adhesion model is valid only for |s| < 1" in out
     f.close()
+
+
+def test_nonlinear_contact_state_round_trip_and_outputs(native_fmus, tmp_path):
+    """With the full adhesion law (paper preset: N_i = N0): a restored state repeats the run bit
+    for bit, and the adhesion forces are μ(s_i, v)·N0 at the actual slips, away from the
+    linearisation at this amplitude."""
+    fmu = native_fmus["paper"]
+    f = Native(fmu, tmp_path, s0=0.011, contact_model="nonlinear")
+    g = Native(fmu, tmp_path, "lin", s0=0.011)
+    for x in (f, g):
+        x.set("torque_excitation", 3000.0)
+        x.step(1e-3, 40)
+    st = f.f.getFMUstate()
+    f.step(1e-3, 30)
+    names = ("wheel_twist", "slip_left", "slip_right", "adhesion_force_left",
+             "adhesion_force_right")
+    y1 = f.get(*names)
+    f.f.setFMUstate(f.f.deSerializeFMUstate(f.f.serializeFMUstate(st)))
+    f.step(1e-3, 30)
+    np.testing.assert_array_equal(f.get(*names), y1)
+    assert f.f.getString([f.vr["contact_model"]])[0] == b"nonlinear"
+    g.step(1e-3, 30)
+    lin = spec.build_simulation({**spec.defaults(), "preset": "paper"}).model
+    law, N0 = lin.params.adhesion, lin.params.normal_load
+    from wheelset_model.rail.adhesion import adhesion_coefficient
+
+    mu = [float(adhesion_coefficient(s, f.get("v")[0], law)) for s in y1[1:3]]
+    np.testing.assert_allclose(y1[3:], np.multiply(mu, N0), rtol=1e-12)
+    assert abs(g.get("adhesion_force_left")[0] - y1[3]) > 1e-4 * abs(y1[3])
+    f.f.freeFMUstate(st)
+    f.close()
+    g.close()
 
 
 # -- state, instances, reset ------------------------------------------------------------------------

@@ -27,6 +27,7 @@ import numpy as np
 from wheelset_model.errors import WheelsetError
 from wheelset_model.rail.adhesion import AdhesionLaw, adhesion_coefficient, adhesion_slope
 from wheelset_model.rail.linear_model import LinearWheelsetModel
+from wheelset_model.rail.nonlinear import NonlinearWheelsetModel
 from wheelset_model.rail.statespace import first_order
 from wheelset_model.rail.terms import OperatingPoint, contact_terms
 from wheelset_model.units import KMH_PER_MS
@@ -70,6 +71,15 @@ class NativeModel:
     transform : ndarray (2m, 2m)
         T with ``x_native = T x_library``: the native coordinates have M̄ = I (``q' = Lᵀ q``,
         ``M̄ = L Lᵀ``), which saves a product with M̄⁻¹ in every stage of the step.
+    Fc : ndarray (m, 2)
+        Nonlinear contact (:mod:`wheelset_model.rail.nonlinear`): generalised forces of the
+        two wheel-force deviations f_c [N]; the creeps are ``C_creep x`` and the load
+        deviations ``C_normal x``.
+    coupling_norm : float
+        ‖C_c B_c‖₂ [1/kg], the substep rule's factor.
+    contact_active, loads : bool
+        The longitudinal contact term is on; the actual normal load N0 + C_normal x enters
+        the wheel force (``normal_load_coupling``).
     """
 
     m: int
@@ -92,6 +102,10 @@ class NativeModel:
     spin_per_speed: float
     constants: dict
     transform: np.ndarray
+    Fc: np.ndarray
+    coupling_norm: float
+    contact_active: bool
+    loads: bool
 
     # -- the model rebuilt from the pieces (what the C code computes) -----------------------
 
@@ -114,6 +128,13 @@ class NativeModel:
 
     def state_matrix(self, s0: float, v: float) -> np.ndarray:
         return first_order(*self.system(s0, v))
+
+    def structure_matrix(self, s0: float, v: float) -> np.ndarray:
+        """A0 of the nonlinear contact: the state matrix without the b11 and μ0·ΔN terms,
+        which f_c carries (what the C runtime integrates with ``contact_model = nonlinear``)."""
+        c = self.coefficients(s0, v)
+        B = self.B0 + c["inv_v"] * self.B_lat + c["omega0"] * self.B_G
+        return first_order(self.M, B, self.K0 + c["omega0"] ** 2 * self.K_spin)
 
     def input_matrix(self) -> np.ndarray:
         MF = np.linalg.solve(self.M, self.F)
@@ -179,6 +200,7 @@ def native_model(lin: LinearWheelsetModel, constants: dict | None = None) -> Nat
     T_inv = np.kron(np.eye(2), Li.T)  # x = T⁻¹ x'
     C_fixed, C_kin, C_creep, C_normal = (C @ T_inv for C in _output_rows(lin))
     law = lin.params.adhesion
+    nl = NonlinearWheelsetModel(lin).at(*CHECK_POINTS[0])
     nm = NativeModel(
         m=lin.m, M=np.eye(lin.m), B0=B0, B_b11=B_b11, B_lat=B_lat, B_N=B_N, B_G=B_G, K0=K0,
         K_N=K_N, K_spin=K_spin, F=Li @ lin._Fu, C_fixed=C_fixed, C_kin=C_kin, C_creep=C_creep,
@@ -187,7 +209,9 @@ def native_model(lin: LinearWheelsetModel, constants: dict | None = None) -> Nat
         normal_load=float(lin.params.normal_load),
         spin_per_speed=float(contact_terms(lin.matrices, lin.params, OperatingPoint(0.0, 1.0),
                                            lin.constants).omega0),
-        constants=dict(constants or {}))
+        constants=dict(constants or {}), Fc=(np.kron(np.eye(2), L.T) @ nl.Bc)[:lin.m],
+        coupling_norm=float(np.linalg.norm(nl.Cc @ nl.Bc, 2)), contact_active=bool(nl.active),
+        loads=nl.Cn is not None)
     problems = check_native_model(nm, lin)
     if problems:
         raise WheelsetError(problems, "native FMU export")
@@ -203,12 +227,18 @@ def check_native_model(nm: NativeModel, lin: LinearWheelsetModel) -> list[str]:
 
     T = nm.transform
     Ti = np.linalg.inv(T)
+    nonlinear = NonlinearWheelsetModel(lin)
     for s0, v in CHECK_POINTS:
-        om = lin.at(s0, v)
+        om, nom = lin.at(s0, v), nonlinear.at(s0, v)
         C, y0 = nm.output(s0, v)
+        Bc = np.vstack([nm.Fc, np.zeros_like(nm.Fc)])
+        Cn = nom.Cn if nom.Cn is not None else np.zeros_like(nom.Cc)
         for name, mine, ref in (("A", nm.state_matrix(s0, v), T @ om.A @ Ti),
                                 ("B", nm.input_matrix(), T @ om.B), ("C", C, om.C @ Ti),
-                                ("y0", y0, om.y0)):
+                                ("y0", y0, om.y0), ("A0", nm.structure_matrix(s0, v),
+                                                    T @ nom.A0 @ Ti), ("B_c", Bc, T @ nom.Bc),
+                                ("C_c", nm.C_creep, nom.Cc @ Ti),
+                                ("C_n", nm.C_normal if nm.loads else 0 * nm.C_normal, Cn @ Ti)):
             e = rel(mine, ref)
             if not e <= CHECK_TOLERANCE:
                 problems.append(f"{name} at s0 = {s0:g}, v = {v:g} m/s differs by {e:.3g} "

@@ -110,8 +110,9 @@ int wsn_pending(const Instance *c)
 int wsn_ensure_model(Instance *c)
 {
     wsn_work *w = &c->w;
-    if (!(w->valid && w->s0 == c->in.s0 && w->v == c->in.v && w->rho == c->in.rho))
-        wsn_prepare(c->md, w, c->in.s0, c->in.v, c->in.rho);
+    if (!(w->valid && w->s0 == c->in.s0 && w->v == c->in.v && w->rho == c->in.rho
+          && w->nonlinear == c->in.nonlinear))
+        wsn_prepare(c->md, w, c->in.s0, c->in.v, c->in.rho, c->in.nonlinear);
     return 0;
 }
 

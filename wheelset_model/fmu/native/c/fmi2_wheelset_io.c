@@ -216,14 +216,12 @@ fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size
             status = fmi2Error;
         } else if (past_initialisation(c, vr[i])) {
             status = fmi2Error;
-        } else if (strcmp(s, "linear") == 0) {
-            c->in.nonlinear = 0;
+        } else if (strcmp(s, "linear") == 0 || strcmp(s, "nonlinear") == 0) {
+            c->in.nonlinear = s[0] == 'n';
             c->refused[VR_CONTACT][0] = '\0';
         } else {
-            snprintf(c->refused[VR_CONTACT], sizeof c->refused[0], strcmp(s, "nonlinear") == 0
-                     ? "contact_model = 'nonlinear': the native FMU has the linear contact "
-                       "(eq 27) only; the Python FMU takes 'nonlinear'"
-                     : "contact_model = '%s': must be one of ('linear', 'nonlinear')", s);
+            snprintf(c->refused[VR_CONTACT], sizeof c->refused[0],
+                     "contact_model = '%s': must be one of ('linear', 'nonlinear')", s);
             wsn_log(c, fmi2Error, "refused: %s", c->refused[VR_CONTACT]);
             status = fmi2Error;
         }
@@ -232,6 +230,31 @@ fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size
 }
 
 /* ---- the communication step --------------------------------------------------------------------- */
+
+/* doStep with the full adhesion law (wheelset_contact.c); the messages of the Python runtime. */
+static fmi2Status nonlinear_step(Instance *c, double t, double h)
+{
+    wsn_runaway fail;
+    int rc = wsn_step_nonlinear(c->md, &c->w, c->x, c->in.u, h, t, &fail);
+    if (rc == 1) {
+        double lo = fmin(fail.slip_left, fail.slip_right), hi = fmax(fail.slip_left, fail.slip_right);
+        wsn_log(c, fmi2Error, "doStep at t = %g s failed: slip run-away at t = %.6g s: slip_left "
+                "= %.6g, slip_right = %.6g; %s: the adhesion model is valid only for |s| < 1 (the "
+                "state is left at the start of the step)", t, fail.time, fail.slip_left,
+                fail.slip_right, lo <= -1.0 ? "a wheel turns backwards (s <= -1)"
+                : hi >= 1.0 ? "the wheel spins up (s >= 1)" : "the state is no longer finite");
+        return fmi2Error;
+    }
+    if (rc != 0) {
+        wsn_log(c, fmi2Error, "doStep at t = %g s failed: %s", t, rc == -2
+                ? "the state is no longer finite (the state is left at the start of the step)"
+                : "singular iteration matrix");
+        return fmi2Error;
+    }
+    memcpy(c->x, c->w.t3, 2 * (size_t)c->md->m * sizeof(double));
+    c->in.time = t + h;
+    return fmi2OK;
+}
 
 fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
 {
@@ -248,6 +271,8 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
         return fmi2Error;
     }
     wsn_ensure_model(c);
+    if (c->in.nonlinear)
+        return nonlinear_step(c, t, h);
     int rc = wsn_step(c->md, &c->w, c->x, c->in.u, h);
     if (rc != 0) {
         wsn_log(c, fmi2Error, "doStep at t = %g s failed: %s", t, rc == -2

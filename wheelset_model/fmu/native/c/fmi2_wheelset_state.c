@@ -36,8 +36,8 @@ static const char *state_problem(const Instance *c, const State *s, char *buf, s
         return "the state belongs to a model of another size";
     if (!isfinite(s->in.time))
         return "time is not a finite number";
-    if (s->in.nonlinear != 0)
-        return "contact_model must be 'linear'";
+    if (s->in.nonlinear != 0 && s->in.nonlinear != 1)
+        return "contact_model is neither 'linear' nor 'nonlinear'";
     const fmi2ValueReference vrs[4] = {VR_S0, VR_V, VR_A, VR_RHO};
     const double vals[4] = {s->in.s0, s->in.v, s->in.A, s->in.rho};
     for (int i = 0; i < 4; i++) {

@@ -27,8 +27,8 @@ void wsn_adhesion(const wsn_law *law, double s, double v, double *mu, double *sl
 size_t wsn_work_bytes(const wsn_model *md)
 {
     size_t m = (size_t)md->m, n = 2 * m;
-    size_t doubles = 3 * m * m + WSN_OUTPUTS * n + 6 * (n + WSN_INPUTS) + n * n + 2 * n
-                     + n * (n + WSN_INPUTS);
+    size_t doubles = 5 * m * m + WSN_OUTPUTS * n + 6 * (n + WSN_INPUTS) + n * n + 2 * n
+                     + n * (n + WSN_INPUTS) + 2 * n;
     size_t complexes = m * m + (size_t)WSN_MAX_CANDIDATES * 10 * m;
     doubles += m;
     return doubles * sizeof(double) + complexes * sizeof(double _Complex) + 2 * m * sizeof(int);
@@ -40,6 +40,8 @@ void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
     double *p = (double *)memory;
     memset(w, 0, sizeof *w);
     w->BK = p; p += 2 * m * m;
+    w->BK0 = p; p += 2 * m * m;
+    w->P2c = p; p += 2 * n;
     w->S = p; p += m * m;
     w->C = p; p += WSN_OUTPUTS * n;
     w->t1 = p; p += n + WSN_INPUTS;
@@ -83,7 +85,8 @@ static void affine(double *out, size_t len, const double *base, int k, const dou
     }
 }
 
-void wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rho)
+void wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rho,
+                 int nonlinear)
 {
     size_t m = (size_t)md->m, n = 2 * m;
     wsn_law law = md->law;
@@ -97,6 +100,15 @@ void wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double r
     const double *kp[2] = {md->K_N, md->K_spin};
     double kc[2] = {w->mu0, omega0 * omega0};
     affine(w->BK + m * m, m * m, md->K0, 2, kp, kc);
+    w->nonlinear = nonlinear;
+    w->BKs = w->BK;
+    if (nonlinear) { /* A0: without b11 and the mu0 normal-load terms, both in f_c (checked) */
+        double bc0[4] = {0.0, 1.0 / v, 0.0, omega0}, kc0[2] = {0.0, omega0 * omega0};
+        affine(w->BK0, m * m, md->B0, 4, bp, bc0);
+        affine(w->BK0 + m * m, m * m, md->K0, 2, kp, kc0);
+        w->BKs = w->BK0;
+    }
+    w->p2_h = 0.0;
     /* the output rows, kept column by column (C(k, j) = w->C[j WSN_OUTPUTS + k]) */
     double *C = w->C;
     const size_t no = WSN_OUTPUTS;
@@ -124,7 +136,6 @@ void wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double r
     w->rho = rho;
     w->valid = 1;
     w->h_lu = 0.0;
-    w->poles_valid = 0;
     w->cache_cols = 0;
     w->poles_valid = 0;
     w->serial++;
@@ -218,7 +229,7 @@ static void solve_stage(const wsn_model *md, wsn_work *w, double *r, const doubl
 {
     size_t m = (size_t)md->m;
     double *r1 = r, *r2 = r + m;
-    colsum(w->BK + m * m, r2, m, tmp, m);
+    colsum(w->BKs + m * m, r2, m, tmp, m);
     for (size_t i = 0; i < m; i++)
         r1[i] += c * (fu[i] * tau - tmp[i]);
     lu_solve(w->S, w->piv, r1, m);
@@ -226,11 +237,11 @@ static void solve_stage(const wsn_model *md, wsn_work *w, double *r, const doubl
         r2[i] += c * r1[i];
 }
 
-static int factorise(const wsn_model *md, wsn_work *w, double hs)
+int wsn_factorise(const wsn_model *md, wsn_work *w, double hs)
 {
     size_t m = (size_t)md->m;
     double c = md->gamma * hs;
-    const double *B = w->BK, *K = w->BK + m * m;
+    const double *B = w->BKs, *K = w->BKs + m * m;
     for (size_t i = 0; i < m * m; i++)
         w->S[i] = c * B[i] + c * c * K[i];
     for (size_t i = 0; i < m; i++)
@@ -241,22 +252,30 @@ static int factorise(const wsn_model *md, wsn_work *w, double hs)
     return 0;
 }
 
-/* One application of the step map to y (u held), in place: N substeps of
- * R(hs A) [y; 1] = sum_j c_j (I - gamma hs A_aug)^-j [y; 1]. */
-static void step_map(const wsn_model *md, wsn_work *w, double *y, const double *fu, int N, double hs)
+/* One substep hs of the rational approximation, in place:
+ * R(hs A_aug) [y; tau; 1] = sum_j c_j (I - gamma hs A_aug)^-j [y; tau; 1] for the forcing
+ * Bin fu held (ramp = 0: tau = 1 throughout) or rising as t/hs from 0 (ramp = 1: the j-th
+ * solve sees tau_j = j gamma, the exact action of the nilpotent part). */
+void wsn_substep(const wsn_model *md, wsn_work *w, double *y, const double *fu, double hs,
+                 int ramp)
 {
     size_t n = 2 * (size_t)md->m;
     double c = md->gamma * hs, *acc = w->acc, *tmp = w->t2;
     const double *cf = md->fractions;
-    for (int sub = 0; sub < N; sub++) {
-        memset(acc, 0, n * sizeof(double));
-        for (int j = 0; j < md->order; j++) {
-            solve_stage(md, w, y, fu, 1.0, c, tmp);
-            for (size_t i = 0; i < n; i++)
-                acc[i] += cf[j] * y[i];
-        }
-        memcpy(y, acc, n * sizeof(double));
+    memset(acc, 0, n * sizeof(double));
+    for (int j = 0; j < md->order; j++) {
+        solve_stage(md, w, y, fu, ramp ? (j + 1) * md->gamma : 1.0, c, tmp);
+        for (size_t i = 0; i < n; i++)
+            acc[i] += cf[j] * y[i];
     }
+    memcpy(y, acc, n * sizeof(double));
+}
+
+/* One application of the step map to y (u held), in place: N substeps. */
+static void step_map(const wsn_model *md, wsn_work *w, double *y, const double *fu, int N, double hs)
+{
+    for (int sub = 0; sub < N; sub++)
+        wsn_substep(md, w, y, fu, hs, 0);
 }
 
 /* Column j of the step map [Phi Gamma] for the current model and step into col (n entries). */
@@ -286,7 +305,7 @@ int wsn_step(const wsn_model *md, wsn_work *w, double *x, const double *u, doubl
         memcpy(w->y + n, u, WSN_INPUTS * sizeof(double));
         colsum(w->phi, w->y, cols, y, n);
     } else {
-        if (w->h_lu != hs && factorise(md, w, hs) != 0)
+        if (w->h_lu != hs && wsn_factorise(md, w, hs) != 0)
             return -1;
         double *fu = w->t4; /* generalised input force F u (m entries) */
         for (size_t i = 0; i < m; i++) {
@@ -316,5 +335,11 @@ void wsn_outputs(const wsn_model *md, const wsn_work *w, const double *x, double
     colsum(w->C, x, 2 * (size_t)md->m, y, WSN_OUTPUTS);
     for (int k = 0; k < WSN_OUTPUTS; k++)
         y[k] += w->y0[k];
+    double f[2], s[2];
+    if (w->nonlinear) { /* the full law at the actual slips (eq 23), wherever the slips are */
+        wsn_wheel_forces(md, w, x, f, s);
+        y[3] = w->y0[3] + f[0];
+        y[4] = w->y0[4] + f[1];
+    }
 }
 

@@ -7,8 +7,8 @@
 #include <stddef.h>
 
 #define WSN_INPUTS 3   /* torque_excitation, vertical_force_left, vertical_force_right */
-#define WSN_OUTPUTS 9
-#define WSN_CACHE_COLUMNS 4 /* columns of the held-input step map formed per step */  /* wheel_twist ... wheel_longitudinal_right (rail.linear_model.OUTPUTS) */
+#define WSN_OUTPUTS 9   /* wheel_twist ... wheel_longitudinal_right (rail.linear_model.OUTPUTS) */
+#define WSN_CACHE_COLUMNS 4 /* columns of the held-input step map formed per step */
 
 /* Adhesion law of eqs 20-21 in SI: f = a exp(-b v |s|) + c, b per m/s of slip velocity. */
 typedef struct {
@@ -51,6 +51,13 @@ typedef struct {
     const double *Bz0;      /* B-pieces times z0 (5 x m, the order of the B pieces) */
     double pole_tolerance;  /* bound on a tracked pole's error where it matters [1/s] */
     double pole_safety;     /* factor on the first-order residual bound */
+    /* nonlinear contact (rail.nonlinear): f_c,i = N_i mu(s_i, v) - N0 mu0 acts through Fc */
+    const double *Fc;       /* m x 2: generalised forces of the two wheel-force deviations */
+    int contact_active;     /* the longitudinal contact term is on */
+    int loads;              /* N_i = N0 + C_normal_i x (the normal-load coupling) */
+    double coupling_norm;   /* ||C_c B_c||_2 [1/kg] */
+    double nl_max_substep;  /* largest ETD2RK substep [s] */
+    double nl_rate_step;    /* bound on hs kappa [1] */
 } wsn_model;
 
 #define WSN_MAX_CANDIDATES 32 /* poles tracked for max_pole_real */
@@ -67,9 +74,14 @@ typedef struct {
 /* Per-instance workspace, sized for the model once (wsn_work_size). */
 typedef struct {
     double s0, v, rho;      /* operating point the matrices below belong to */
-    int valid;
+    int valid, nonlinear;   /* nonlinear: the step integrates the full adhesion law */
     double mu0, slope, b11;
-    double *BK;             /* columns of [B K] (m x 2m, column-major) */
+    double *BK;             /* columns of [B K] (m x 2m, column-major): the linearisation */
+    double *BK0;            /* the same without the contact force (the nonlinear step's A0) */
+    const double *BKs;      /* what the step integrates: BK, or BK0 with nonlinear contact */
+    double *P2c;            /* 2 x 2m: h phi2(h A0) B_c of the substep p2_h (nonlinear) */
+    double p2_h;
+    double f[2];            /* wheel-force deviations at the state of the last step [N] */
     unsigned serial;        /* counts wsn_prepare calls */
     double *C;              /* WSN_OUTPUTS x 2m, column-major */
     double y0[WSN_OUTPUTS];
@@ -98,11 +110,25 @@ size_t wsn_work_bytes(const wsn_model *md);
 void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory);
 
 void wsn_adhesion(const wsn_law *law, double s, double v, double *mu, double *slope);
-void wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rho);
+void wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rho,
+                 int nonlinear);
 int wsn_step(const wsn_model *md, wsn_work *w, double *x, const double *u, double h);
+/* Failure of a nonlinear step: slips and time of the substep where |s| >= 1 (or a non-finite
+ * state) was met. */
+typedef struct {
+    double slip_left, slip_right, time;
+} wsn_runaway;
+int wsn_step_nonlinear(const wsn_model *md, wsn_work *w, const double *x, const double *u,
+                       double h, double t, wsn_runaway *fail);
+int wsn_wheel_forces(const wsn_model *md, const wsn_work *w, const double *x, double f[2],
+                     double slips[2]);
 void wsn_outputs(const wsn_model *md, const wsn_work *w, const double *x, double *y);
 int wsn_poles(const wsn_model *md, wsn_work *w);
 int wsn_eigenvalues(double *a, int n, double *wr, double *wi);
+/* wheelset_core.c internals shared with wheelset_contact.c */
+int wsn_factorise(const wsn_model *md, wsn_work *w, double hs);
+void wsn_substep(const wsn_model *md, wsn_work *w, double *y, const double *fu, double hs,
+                 int ramp);
 /* wheelset_poles.c / wheelset_qep.c internals */
 void wsn_coefficients(const wsn_model *md, const wsn_work *w, double tb[5], double tk[3]);
 int wsn_q_factor(const wsn_model *md, wsn_work *w, double _Complex l);
