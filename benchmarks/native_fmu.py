@@ -14,8 +14,11 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 #: scenario -> what it runs (timed_host.c); steps of 1 ms
-SCENARIOS = {"ramp": "linear contact, s0 and v ramping (1 m/s²), torque and vertical force",
-             "constant": "every input held"}
+SCENARIOS = {"ramp": ("ramp", (), "linear contact, s0 and v ramping (1 m/s²), torque and "
+                     "vertical force"),
+             "nonlinear": ("speed", ("contact_model=nonlinear",),
+                           "nonlinear contact, v ramping (1 m/s²), torque sinusoid"),
+             "constant": ("constant", (), "linear contact, every input held")}
 
 
 def _build(tmp: Path) -> dict:
@@ -33,8 +36,8 @@ def _build(tmp: Path) -> dict:
     return dirs
 
 
-def _run(host, d, ident, scenario, steps, h=1e-3) -> dict:
-    r = subprocess.run([str(host), str(d), ident, scenario, str(steps), repr(h)],
+def _run(host, d, ident, scenario, steps, h=1e-3, starts=()) -> dict:
+    r = subprocess.run([str(host), str(d), ident, scenario, str(steps), repr(h), *starts],
                        capture_output=True, text=True, timeout=3600,
                        env={"PATH": "/usr/bin:/bin", "HOME": os.environ.get("HOME", "/")})
     if r.returncode != 0:
@@ -56,14 +59,14 @@ def native_fmu(quick: bool) -> None:
         dirs = _build(tmp)
         print(f"whole runs of {steps} steps of 1 ms in one compiled importer, every step timed "
               "from the first [us]; native and Python alternating, two rounds")
-        for scenario, what in SCENARIOS.items():
+        for name, (scenario, starts, what) in SCENARIOS.items():
             res = {"native": [], "python": []}
             for _ in range(2):
                 for k in ("native", "python"):
-                    res[k].append(_run(host, *dirs[k], scenario, steps))
+                    res[k].append(_run(host, *dirs[k], scenario, steps, starts=starts))
             best = {k: min(v, key=lambda r: r["median"]) for k, v in res.items()}
             n, p = best["native"], best["python"]
-            print(f"  {scenario} ({what}):")
+            print(f"  {name} ({what}):")
             for k, r in best.items():
                 print(f"    {k:<7} median {r['median'] * 1e6:9.2f}  mean {r['mean'] * 1e6:10.2f}  "
                       f"p99 {r['p99'] * 1e6:10.2f}  max {r['max'] * 1e6:10.1f}  "

@@ -186,6 +186,27 @@ def _eig_c(core_lib, A):
     return wr + 1j * wi
 
 
+def test_gauss_jordan_inverse_in_c_equals_lapack(core_lib):
+    """The step's iteration matrix is inverted in place (wsn_invert): against numpy's inverse on
+    random matrices that need row interchanges, and a singular one is reported."""
+    p = ctypes.POINTER(ctypes.c_double)
+    core_lib.wsn_invert.argtypes = [p, ctypes.POINTER(ctypes.c_int), ctypes.c_size_t, p]
+    rng = np.random.default_rng(11)
+    for n in (1, 3, 17, 34):
+        A = rng.standard_normal((n, n))
+        A[0, 0] = 1e-9  # the first pivot must come from another row
+        a = np.asfortranarray(A).copy()
+        piv, col = (ctypes.c_int * n)(), np.zeros(n)
+        assert core_lib.wsn_invert(a.ctypes.data_as(p), piv, n, col.ctypes.data_as(p)) == 0
+        ref = np.linalg.inv(A)
+        tol = 1e-13 * np.linalg.cond(A) * np.abs(ref).max()
+        np.testing.assert_allclose(a, ref, rtol=0, atol=tol)
+        assert piv[0] != 0 or n == 1
+    a = np.asfortranarray(np.ones((3, 3)))
+    piv, col = (ctypes.c_int * 3)(), np.zeros(3)
+    assert core_lib.wsn_invert(a.ctypes.data_as(p), piv, 3, col.ctypes.data_as(p)) == -1
+
+
 def test_eigenvalues_in_c_equal_lapack(core_lib):
     rng = np.random.default_rng(3)
     for n in (1, 2, 7, 30):

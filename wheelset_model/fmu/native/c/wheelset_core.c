@@ -27,7 +27,7 @@ void wsn_adhesion(const wsn_law *law, double s, double v, double *mu, double *sl
 size_t wsn_work_bytes(const wsn_model *md)
 {
     size_t m = (size_t)md->m, n = 2 * m;
-    size_t doubles = 5 * m * m + WSN_OUTPUTS * n + 6 * (n + WSN_INPUTS) + n * n + 2 * n
+    size_t doubles = 5 * m * m + WSN_OUTPUTS * n + 7 * (n + WSN_INPUTS) + n * n + 2 * n
                      + n * (n + WSN_INPUTS) + 2 * n;
     size_t complexes = m * m + (size_t)WSN_MAX_CANDIDATES * 10 * m;
     doubles += m;
@@ -48,6 +48,7 @@ void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
     w->t2 = p; p += n + WSN_INPUTS;
     w->t3 = p; p += n + WSN_INPUTS;
     w->t4 = p; p += n + WSN_INPUTS;
+    w->t5 = p; p += n + WSN_INPUTS;
     w->acc = p; p += n + WSN_INPUTS;
     w->y = p; p += n + WSN_INPUTS;
     w->phi = p; p += n * (n + WSN_INPUTS);
@@ -162,8 +163,13 @@ WSN_CLONES static void colsum(const double *cols, const double *x, size_t ncols,
     }
 }
 
-/* LU with partial pivoting of a column-major m x m matrix (a(i, j) = a[j m + i]). */
-WSN_CLONES static int lu_factor(double *a, int *piv, size_t m)
+/* In-place inverse of a column-major m x m matrix (a(i, j) = a[j m + i]) by Gauss-Jordan
+ * elimination with partial pivoting; piv (m) records the row interchanges.  Every update is a
+ * whole column (vectorised), and a solve with the inverse is one colsum: for the few dozen
+ * coordinates here that is several times faster than the two triangular solves of an LU
+ * factorisation, whose short dependent loops cannot be vectorised; the step makes five to
+ * fifty solves per factorisation.  -1 when a pivot is zero (singular). */
+WSN_CLONES static int invert(double *a, int *piv, size_t m, double *col)
 {
     for (size_t k = 0; k < m; k++) {
         double *ck = a + k * m;
@@ -181,41 +187,33 @@ WSN_CLONES static int lu_factor(double *a, int *piv, size_t m)
                 a[j * m + p] = t;
             }
         double inv = 1.0 / ck[k];
-        for (size_t i = k + 1; i < m; i++)
-            ck[i] *= inv;
-        for (size_t j = k + 1; j < m; j++) {
-            double *cj = a + j * m, f = cj[k];
-            if (f != 0.0)
-                for (size_t i = k + 1; i < m; i++)
-                    cj[i] -= ck[i] * f;
+        memcpy(col, ck, m * sizeof(double)); /* the multipliers of column k */
+        col[k] = 0.0;
+        memset(ck, 0, m * sizeof(double));
+        ck[k] = 1.0; /* column k of the identity, eliminated with the rest below */
+        const double *restrict cl = col;
+        for (size_t j = 0; j < m; j++) {
+            double *restrict cj = a + j * m;
+            double r = cj[k] * inv;
+            cj[k] = r;
+            for (size_t i = 0; i < m; i++)
+                cj[i] -= cl[i] * r;
         }
+    }
+    for (size_t k = m; k-- > 0;) { /* undo the interchanges on the columns of the inverse */
+        size_t p = (size_t)piv[k];
+        if (p != k)
+            for (size_t i = 0; i < m; i++) {
+                double t = a[k * m + i];
+                a[k * m + i] = a[p * m + i];
+                a[p * m + i] = t;
+            }
     }
     return 0;
 }
 
-WSN_CLONES static void lu_solve(const double *a, const int *piv, double *b, size_t m)
-{
-    for (size_t k = 0; k < m; k++) {
-        size_t p = (size_t)piv[k];
-        if (p != k) {
-            double t = b[k];
-            b[k] = b[p];
-            b[p] = t;
-        }
-    }
-    for (size_t j = 0; j < m; j++) {
-        const double *c = a + j * m, bj = b[j];
-        for (size_t i = j + 1; i < m; i++)
-            b[i] -= c[i] * bj;
-    }
-    for (size_t j = m; j-- > 0;) {
-        const double *c = a + j * m;
-        double bj = b[j] / c[j];
-        b[j] = bj;
-        for (size_t i = 0; i < j; i++)
-            b[i] -= c[i] * bj;
-    }
-}
+/* (the clones' dispatcher stays inside the library: hidden like every non-FMI symbol) */
+int wsn_invert(double *a, int *piv, size_t m, double *col) { return invert(a, piv, m, col); }
 
 /* ---- the time step -------------------------------------------------------------------------------
  * x = [q'; q] advances over h with u held by N equal substeps of the L-stable rational
@@ -223,16 +221,16 @@ WSN_CLONES static void lu_solve(const double *a, const int *piv, double *b, size
  * to the system augmented by the constant input (fmu.native.method).  Every solve with (I - c A),
  * c = gamma hs, reduces to one with S = I + c B + c^2 K (m x m), factorised once per step. */
 
-/* r <- (I - c A)^{-1} (r + c Bin u tau):  S a = r1 + c (F u tau - K r2),  b = r2 + c a */
+/* r <- (I - c A)^{-1} (r + c Bin u tau):  a = S^-1 (r1 + c (F u tau - K r2)),  b = r2 + c a */
 static void solve_stage(const wsn_model *md, wsn_work *w, double *r, const double *fu, double tau,
                         double c, double *tmp)
 {
     size_t m = (size_t)md->m;
-    double *r1 = r, *r2 = r + m;
+    double *r1 = r, *r2 = r + m, *rhs = w->t5;
     colsum(w->BKs + m * m, r2, m, tmp, m);
     for (size_t i = 0; i < m; i++)
-        r1[i] += c * (fu[i] * tau - tmp[i]);
-    lu_solve(w->S, w->piv, r1, m);
+        rhs[i] = r1[i] + c * (fu[i] * tau - tmp[i]);
+    colsum(w->S, rhs, m, r1, m);
     for (size_t i = 0; i < m; i++)
         r2[i] += c * r1[i];
 }
@@ -246,7 +244,7 @@ int wsn_factorise(const wsn_model *md, wsn_work *w, double hs)
         w->S[i] = c * B[i] + c * c * K[i];
     for (size_t i = 0; i < m; i++)
         w->S[i * m + i] += 1.0;
-    if (lu_factor(w->S, w->piv, m) != 0)
+    if (invert(w->S, w->piv, m, w->t5) != 0)
         return -1;
     w->h_lu = hs;
     return 0;

@@ -86,9 +86,9 @@ typedef struct {
     double *C;              /* WSN_OUTPUTS x 2m, column-major */
     double y0[WSN_OUTPUTS];
     double h_lu;            /* substep of the factorisation below (0: none) */
-    double *S;              /* m x m, LU of M + c B + c^2 K */
+    double *S;              /* m x m, inverse of M + c B + c^2 K */
     int *piv;
-    double *t1, *t2, *t3, *t4, *acc, *y; /* 2m + WSN_INPUTS each */
+    double *t1, *t2, *t3, *t4, *t5, *acc, *y; /* 2m + WSN_INPUTS each */
     double *phi;            /* the step map [Phi Gamma] while the inputs are held (column-major) */
     unsigned cache_serial;  /* model (serial) and step the columns of phi belong to */
     double cache_h;
@@ -127,6 +127,7 @@ int wsn_poles(const wsn_model *md, wsn_work *w);
 int wsn_eigenvalues(double *a, int n, double *wr, double *wi);
 /* wheelset_core.c internals shared with wheelset_contact.c */
 int wsn_factorise(const wsn_model *md, wsn_work *w, double hs);
+int wsn_invert(double *a, int *piv, size_t m, double *col);
 void wsn_substep(const wsn_model *md, wsn_work *w, double *y, const double *fu, double hs,
                  int ramp);
 /* wheelset_poles.c / wheelset_qep.c internals */
