@@ -80,6 +80,13 @@ class NativeModel:
     contact_active, loads : bool
         The longitudinal contact term is on; the actual normal load N0 + C_normal x enters
         the wheel force (``normal_load_coupling``).
+    B_visc, K_visc : ndarray (m, m)
+        The shaft's parts of B (Rayleigh b·K_s) and K (K_s) that scale with the complex modulus
+        E*/E of a viscoelastic shaft.
+    visc_factor : complex
+        d with E*/E = 1 + A·d at the freezing frequency (the kernel transforms are linear in A).
+    freezing_frequency : float
+        The build's freezing frequency [rad/s].
     """
 
     m: int
@@ -106,6 +113,10 @@ class NativeModel:
     coupling_norm: float
     contact_active: bool
     loads: bool
+    B_visc: np.ndarray
+    K_visc: np.ndarray
+    visc_factor: complex
+    freezing_frequency: float
 
     # -- the model rebuilt from the pieces (what the C code computes) -----------------------
 
@@ -136,6 +147,17 @@ class NativeModel:
         B = self.B0 + c["inv_v"] * self.B_lat + c["omega0"] * self.B_G
         return first_order(self.M, B, self.K0 + c["omega0"] ** 2 * self.K_spin)
 
+    def viscous_state_matrix(self, s0: float, v: float, A: float) -> np.ndarray:
+        """The realised state matrix of a viscoelastic shaft (A > 0 [1]), built from the pieces
+        by the library's realisation (``LinearWheelsetModel._realise``): the reference of the
+        C runtime's ``wsn_realise``."""
+        M, B, K = self.system(s0, v)
+        e = 1.0 + A * self.visc_factor
+        storage = first_order(M, B + (e.real - 1) * self.B_visc, K + (e.real - 1) * self.K_visc)
+        ec = np.conj(e) - 1.0
+        frozen = first_order(M, B + ec * self.B_visc, K + ec * self.K_visc)
+        return LinearWheelsetModel._realise(storage, frozen)
+
     def input_matrix(self) -> np.ndarray:
         MF = np.linalg.solve(self.M, self.F)
         return np.vstack([MF, np.zeros_like(MF)])
@@ -165,11 +187,13 @@ def _pieces(lin: LinearWheelsetModel):
                                 "native FMU")
         return Bx - B0, Kx - K0
 
+    Bs, Ks = red.system(base, params, 2.0, 2.0)[1:]  # the shaft's modulus-scaled parts
+    B_visc, K_visc = Bs - B0, Ks - K0
     B_b11, _ = diff(b11=1.0)
     B_lat, _ = diff(b22=terms.b22, b23=terms.b23, b33=terms.b33)  # f_ij/v at v = 1 m/s
     B_N, K_N = diff(mu0=1.0)
     B_G, K_spin = diff(omega0=1.0)  # B is linear, K quadratic in ω0 (eq 12)
-    return M, B0, B_b11, B_lat, B_N, B_G, K0, K_N, K_spin
+    return M, B0, B_b11, B_lat, B_N, B_G, K0, K_N, K_spin, B_visc, K_visc
 
 
 def _output_rows(lin: LinearWheelsetModel):
@@ -196,7 +220,7 @@ def native_model(lin: LinearWheelsetModel, constants: dict | None = None) -> Nat
     # coordinates with M̄ = I: q = L⁻ᵀ q', M̄ = L Lᵀ (Cholesky); X -> L⁻¹ X L⁻ᵀ
     L = np.linalg.cholesky(M)
     Li = np.linalg.inv(L)
-    B0, B_b11, B_lat, B_N, B_G, K0, K_N, K_spin = (Li @ X @ Li.T for X in BK)
+    B0, B_b11, B_lat, B_N, B_G, K0, K_N, K_spin, B_visc, K_visc = (Li @ X @ Li.T for X in BK)
     T_inv = np.kron(np.eye(2), Li.T)  # x = T⁻¹ x'
     C_fixed, C_kin, C_creep, C_normal = (C @ T_inv for C in _output_rows(lin))
     law = lin.params.adhesion
@@ -211,7 +235,9 @@ def native_model(lin: LinearWheelsetModel, constants: dict | None = None) -> Nat
                                            lin.constants).omega0),
         constants=dict(constants or {}), Fc=(np.kron(np.eye(2), L.T) @ nl.Bc)[:lin.m],
         coupling_norm=float(np.linalg.norm(nl.Cc @ nl.Bc, 2)), contact_active=bool(nl.active),
-        loads=nl.Cn is not None)
+        loads=nl.Cn is not None, B_visc=B_visc, K_visc=K_visc,
+        visc_factor=complex(lin.modulus_factor(1.0)) - 1.0,
+        freezing_frequency=float(lin.freezing.fixed_frequency))
     problems = check_native_model(nm, lin)
     if problems:
         raise WheelsetError(problems, "native FMU export")
@@ -243,8 +269,23 @@ def check_native_model(nm: NativeModel, lin: LinearWheelsetModel) -> list[str]:
             if not e <= CHECK_TOLERANCE:
                 problems.append(f"{name} at s0 = {s0:g}, v = {v:g} m/s differs by {e:.3g} "
                                 f"(relative; allowed {CHECK_TOLERANCE:g})")
+    for A in VISC_CHECK:  # E*/E linear in A, and the realisation rebuilt from the pieces
+        e = complex(lin.modulus_factor(A))
+        if not abs(e - (1.0 + A * nm.visc_factor)) <= 1e-13:
+            problems.append(f"E*/E at A = {A:g} is not linear in A ({e} vs "
+                            f"{1.0 + A * nm.visc_factor})")
+        s0, v = CHECK_POINTS[0]
+        e = rel(nm.viscous_state_matrix(s0, v, A), T @ lin.at(s0, v, A).A @ Ti)
+        if not e <= VISC_TOLERANCE:
+            problems.append(f"the viscoelastic realisation at A = {A:g} differs by {e:.3g} "
+                            f"(relative; allowed {VISC_TOLERANCE:g})")
     return problems
 
+
+#: Viscosities at which the viscoelastic pieces are checked [1], and the tolerance of the
+#: realisation (two eigen-decompositions of matrices equal to round-off).
+VISC_CHECK = (0.02,)
+VISC_TOLERANCE = 1e-8
 
 #: Slips [1] and speeds [km/h] of the build-time pole scan (:func:`pole_scan`).
 SCAN_SLIPS = tuple(np.concatenate([-np.geomspace(1e-4, 0.9, 8), [0.0], np.geomspace(1e-4, 0.9, 14)]))

@@ -73,7 +73,8 @@ const char *wsn_real_problem(const wsn_model *md, fmi2ValueReference vr, double 
     const char *name = vr < WSN_VARIABLE_COUNT ? WSN_VARIABLE_NAMES[vr] : "?";
     char num[32];
     int bad = !isfinite(x) || (vr == VR_S0 && !(fabs(x) < 1.0)) ||
-              (vr == VR_V && !(x >= md->min_speed)) || (vr == VR_A && x != 0.0) ||
+              (vr == VR_V && !(x >= md->min_speed)) ||
+              (vr == VR_A && !(x >= 0.0 && 1.0 + x * md->visc_re > 0.0)) ||
               (vr == VR_RHO && !(x > 0.0));
     if (!bad) /* the path of every step: no formatting */
         return NULL;
@@ -90,8 +91,9 @@ const char *wsn_real_problem(const wsn_model *md, fmi2ValueReference vr, double 
     else if (vr == VR_A && x < 0.0)
         snprintf(buf, len, "A = %s: must be >= 0 (0: elastic shaft)", num);
     else if (vr == VR_A && x > 0.0)
-        snprintf(buf, len, "A = %s: the native FMU models the elastic shaft only (A = 0); "
-                 "the Python FMU (wheelset build-fmu --runtime python) takes A > 0", num);
+        snprintf(buf, len, "A = %s: Re(E* / E) = 1 - Gamma_c(w) = %.6g at the freezing frequency w "
+                 "= %.6g rad/s: must be > 0; A must be below %.6g for this kernel", num,
+                 1.0 + x * md->visc_re, md->freezing_frequency, -1.0 / md->visc_re);
     else if (vr == VR_RHO && !(x > 0.0))
         snprintf(buf, len, "rho_ad = %s: must be > 0", num);
     else
@@ -107,13 +109,18 @@ int wsn_pending(const Instance *c)
     return -1;
 }
 
-int wsn_ensure_model(Instance *c)
+int wsn_ensure_model(Instance *c, const char *what)
 {
     wsn_work *w = &c->w;
-    if (!(w->valid && w->s0 == c->in.s0 && w->v == c->in.v && w->rho == c->in.rho
-          && w->nonlinear == c->in.nonlinear))
-        wsn_prepare(c->md, w, c->in.s0, c->in.v, c->in.rho, c->in.nonlinear);
-    return 0;
+    if (w->valid && w->s0 == c->in.s0 && w->v == c->in.v && w->rho == c->in.rho
+        && w->nonlinear == c->in.nonlinear && w->visc == c->in.A)
+        return 0;
+    if (wsn_prepare(c->md, w, c->in.s0, c->in.v, c->in.rho, c->in.A, c->in.nonlinear) == 0)
+        return 0;
+    wsn_log(c, fmi2Error, "%s: the realisation of the viscoelastic shaft failed at s0 = %g, v = %g "
+            "m/s, A = %g (an eigenvalue iteration did not converge, or two modes reached one "
+            "frozen root)", what, c->in.s0, c->in.v, c->in.A);
+    return -1;
 }
 
 /* ---- life cycle ---------------------------------------------------------------------------- */
@@ -210,7 +217,8 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
         wsn_log(c, fmi2Error, "initialisation failed: %s", c->refused[p]);
         return fmi2Error;
     }
-    wsn_ensure_model(c);
+    if (wsn_ensure_model(c, "initialisation failed") != 0)
+        return fmi2Error;
     /* the poles of the start point, and the tracking of those that can reach the axis: set-up,
      * so that no step pays for a full eigen-solution */
     if (wsn_poles(c->md, &c->w) != 0) {

@@ -52,7 +52,8 @@ static int past_initialisation(Instance *c, fmi2ValueReference vr)
 /* The poles of the current inputs (for max_pole_real and stable); 0, or -1 logged. */
 static int poles_now(Instance *c, const char *what)
 {
-    wsn_ensure_model(c);
+    if (wsn_ensure_model(c, what) != 0)
+        return -1;
     if (wsn_poles(c->md, &c->w) == 0)
         return 0;
     wsn_log(c, fmi2Error, "%s: the eigenvalue iteration did not converge at s0 = %g, v = %g m/s",
@@ -76,7 +77,8 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
             value[i] = c->in.u[r - VR_U0];
         } else if (r >= VR_Y0 && r < VR_Y0 + WSN_OUTPUTS) {
             if (!have_y) {
-                wsn_ensure_model(c);
+                if (wsn_ensure_model(c, "fmi2GetReal") != 0)
+                    return fmi2Error;
                 wsn_outputs(c->md, &c->w, c->x, y);
                 have_y = 1;
             }
@@ -270,7 +272,8 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
                 "number > 0", t, h);
         return fmi2Error;
     }
-    wsn_ensure_model(c);
+    if (wsn_ensure_model(c, "doStep") != 0)
+        return fmi2Error;
     if (c->in.nonlinear)
         return nonlinear_step(c, t, h);
     int rc = wsn_step(c->md, &c->w, c->x, c->in.u, h);

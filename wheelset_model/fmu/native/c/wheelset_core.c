@@ -29,9 +29,10 @@ size_t wsn_work_bytes(const wsn_model *md)
     size_t m = (size_t)md->m, n = 2 * m;
     size_t doubles = 5 * m * m + WSN_OUTPUTS * n + 7 * (n + WSN_INPUTS) + n * n + 2 * n
                      + n * (n + WSN_INPUTS) + 2 * n;
-    size_t complexes = m * m + (size_t)WSN_MAX_CANDIDATES * 10 * m;
-    doubles += m;
-    return doubles * sizeof(double) + complexes * sizeof(double _Complex) + 2 * m * sizeof(int);
+    size_t complexes = m * m + (size_t)WSN_MAX_CANDIDATES * 10 * m
+                       + WSN_VISC_SCRATCH * m;
+    doubles += m + 2 * n * n;
+    return doubles * sizeof(double) + complexes * sizeof(double _Complex) + 4 * m * sizeof(int);
 }
 
 void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
@@ -59,6 +60,10 @@ void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
     p += 2 * m * m;
     w->Bz = p;
     p += m;
+    w->Ag = p;
+    p += n * n;
+    w->Gi = p;
+    p += n * n;
 
     double _Complex *z = (double _Complex *)p;
     for (int k = 0; k < WSN_MAX_CANDIDATES; k++) {
@@ -67,8 +72,11 @@ void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
         w->cand[k].Pv = z + 2 * m;
         z += 10 * m;
     }
+    w->cv = z;
+    z += WSN_VISC_SCRATCH * m;
     w->piv = (int *)z;
     w->pq_piv = w->piv + m;
+    w->gpiv = w->pq_piv + m;
 }
 
 /* ---- the model at an operating point ----------------------------------------------------------
@@ -86,8 +94,8 @@ static void affine(double *out, size_t len, const double *base, int k, const dou
     }
 }
 
-void wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rho,
-                 int nonlinear)
+int wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rho, double A,
+                int nonlinear)
 {
     size_t m = (size_t)md->m, n = 2 * m;
     wsn_law law = md->law;
@@ -140,6 +148,22 @@ void wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double r
     w->cache_cols = 0;
     w->poles_valid = 0;
     w->serial++;
+    w->visc = A;
+    if (A > 0.0) { /* the realised system; its poles are known exactly then */
+        w->valid = 0;
+        if (wsn_realise(md, w) != 0)
+            return -1;
+        w->valid = 1;
+        w->tracked = 0; /* an elastic point after this one starts the tracking afresh */
+        w->poles_valid = 1;
+        if (nonlinear && md->contact_active) /* A0 = A - B_c (b11 C_c + mu0 C_n): in f_c */
+            for (size_t j = 0; j < n; j++)
+                for (size_t i = 0; i < m; i++)
+                    for (int k = 0; k < 2; k++)
+                        w->Ag[j * n + i] -= md->Fc[i * 2 + k] * (w->b11 * md->C_creep[k * n + j]
+                                            + (md->loads ? w->mu0 * md->C_normal[k * n + j] : 0.0));
+    }
+    return 0;
 }
 
 /* ---- dense kernels (column-major, m rows) --------------------------------------------------------- */
@@ -227,6 +251,14 @@ static void solve_stage(const wsn_model *md, wsn_work *w, double *r, const doubl
 {
     size_t m = (size_t)md->m;
     double *r1 = r, *r2 = r + m, *rhs = w->t5;
+    if (w->visc > 0.0) { /* the general system: r <- Gi (r + c tau [F u; 0]) */
+        size_t n = 2 * m;
+        memcpy(rhs, r, n * sizeof(double));
+        for (size_t i = 0; i < m; i++)
+            rhs[i] += c * tau * fu[i];
+        colsum(w->Gi, rhs, n, r, n);
+        return;
+    }
     colsum(w->BKs + m * m, r2, m, tmp, m);
     for (size_t i = 0; i < m; i++)
         rhs[i] = r1[i] + c * (fu[i] * tau - tmp[i]);
@@ -240,6 +272,17 @@ int wsn_factorise(const wsn_model *md, wsn_work *w, double hs)
     size_t m = (size_t)md->m;
     double c = md->gamma * hs;
     const double *B = w->BKs, *K = w->BKs + m * m;
+    if (w->visc > 0.0) {
+        size_t n = 2 * m;
+        for (size_t i = 0; i < n * n; i++)
+            w->Gi[i] = -c * w->Ag[i];
+        for (size_t i = 0; i < n; i++)
+            w->Gi[i * n + i] += 1.0;
+        if (invert(w->Gi, w->gpiv, n, w->t5) != 0)
+            return -1;
+        w->h_lu = hs;
+        return 0;
+    }
     for (size_t i = 0; i < m * m; i++)
         w->S[i] = c * B[i] + c * c * K[i];
     for (size_t i = 0; i < m; i++)

@@ -58,9 +58,15 @@ typedef struct {
     double coupling_norm;   /* ||C_c B_c||_2 [1/kg] */
     double nl_max_substep;  /* largest ETD2RK substep [s] */
     double nl_rate_step;    /* bound on hs kappa [1] */
+    /* viscoelastic shaft (linear_model, "Viscoelastic shaft"): E* / E = 1 + A visc_factor at the
+     * build's freezing frequency; the shaft's parts of B and K scale with it */
+    double visc_re, visc_im; /* visc_factor */
+    const double *B_visc, *K_visc; /* m x m, column-major */
+    double freezing_frequency;     /* [rad/s] (messages) */
 } wsn_model;
 
 #define WSN_MAX_CANDIDATES 32 /* poles tracked for max_pole_real */
+#define WSN_VISC_SCRATCH 20    /* complex m-vectors of scratch for wheelset_visc.c */
 
 /* A tracked pole: value, right and left vectors of the quadratic eigenproblem, and the
  * products of the model's pieces with them (wheelset_poles.c). */
@@ -75,6 +81,11 @@ typedef struct {
 typedef struct {
     double s0, v, rho;      /* operating point the matrices below belong to */
     int valid, nonlinear;   /* nonlinear: the step integrates the full adhesion law */
+    double visc;            /* viscosity A [1]; > 0: the step integrates the general matrix Ag */
+    double *Ag;             /* 2m x 2m column-major: the realised system (A > 0) */
+    double *Gi;             /* 2m x 2m: inverse of I - gamma hs Ag */
+    int *gpiv;              /* 2m */
+    double _Complex *cv;    /* WSN_VISC_SCRATCH m complex scratch of the realisation */
     double mu0, slope, b11;
     double *BK;             /* columns of [B K] (m x 2m, column-major): the linearisation */
     double *BK0;            /* the same without the contact force (the nonlinear step's A0) */
@@ -110,8 +121,11 @@ size_t wsn_work_bytes(const wsn_model *md);
 void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory);
 
 void wsn_adhesion(const wsn_law *law, double s, double v, double *mu, double *slope);
-void wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rho,
-                 int nonlinear);
+int wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rho, double A,
+                int nonlinear);
+/* wheelset_visc.c: the realisation of the frozen complex modulus at the prepared point, its
+ * poles into w->max_real, w->radius, w->stable.  0, or -1 when an iteration fails. */
+int wsn_realise(const wsn_model *md, wsn_work *w);
 int wsn_step(const wsn_model *md, wsn_work *w, double *x, const double *u, double h);
 /* Failure of a nonlinear step: slips and time of the substep where |s| >= 1 (or a non-finite
  * state) was met. */
@@ -133,6 +147,7 @@ void wsn_substep(const wsn_model *md, wsn_work *w, double *y, const double *fu, 
 /* wheelset_poles.c / wheelset_qep.c internals */
 void wsn_coefficients(const wsn_model *md, const wsn_work *w, double tb[5], double tk[3]);
 int wsn_q_factor(const wsn_model *md, wsn_work *w, double _Complex l);
+int wsn_pq_factor(const wsn_model *md, wsn_work *w);
 void wsn_q_solve(const wsn_model *md, const wsn_work *w, double _Complex *b, int trans);
 double _Complex wsn_cdot(const double _Complex *a, const double _Complex *b, size_t m);
 double wsn_cnorm(const double _Complex *a, size_t m);

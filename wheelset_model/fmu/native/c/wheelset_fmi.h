@@ -40,6 +40,6 @@ void wsn_start_values(Instance *c);
 const char *wsn_real_problem(const wsn_model *md, fmi2ValueReference vr, double x, char *buf,
                              size_t len);
 int wsn_pending(const Instance *c);
-int wsn_ensure_model(Instance *c);
+int wsn_ensure_model(Instance *c, const char *what);
 
 #endif

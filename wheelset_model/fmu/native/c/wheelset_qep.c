@@ -15,34 +15,10 @@ typedef double complex cplx;
 /* ---- complex LU of Q(l) = l^2 I + l B + K (column-major; real and imaginary parts apart, so
  * the updates are plain real loops) ------------------------------------------------------------------ */
 
-WSN_CLONES static int factor(const wsn_model *md, wsn_work *w, cplx l)
+/* LU with partial pivoting of the complex m x m matrix in w->pq, in place. */
+WSN_CLONES static int pq_lu(wsn_work *w, size_t m)
 {
-    size_t m = (size_t)md->m;
-    double *ar = w->pq, *ai = w->pq + m * m, lr = creal(l), li = cimag(l);
-    const double *B = w->BK, *K = w->BK + m * m;
-    for (size_t i = 0; i < m * m; i++) {
-        ar[i] = lr * B[i] + K[i];
-        ai[i] = li * B[i];
-    }
-    for (size_t i = 0; i < m; i++) {
-        ar[i * m + i] += lr * lr - li * li;
-        ai[i * m + i] += 2.0 * lr * li;
-    }
-    /* + (1 - l) (B z0) z0^T + l (1 - l) z0 z0^T (the deflated zero pole) */
-    double tb[NB], tk[NK];
-    wsn_coefficients(md, w, tb, tk);
-    cplx f1 = 1.0 - l, f2 = l * (1.0 - l);
-    (void)tk;
-    for (size_t j = 0; j < m; j++) {
-        double zj = md->z0[j];
-        if (zj == 0.0)
-            continue;
-        for (size_t i = 0; i < m; i++) {
-            cplx add = (f1 * w->Bz[i] + f2 * md->z0[i]) * zj;
-            ar[j * m + i] += creal(add);
-            ai[j * m + i] += cimag(add);
-        }
-    }
+    double *ar = w->pq, *ai = w->pq + m * m;
     for (size_t k = 0; k < m; k++) {
         double *kr = ar + k * m, *ki = ai + k * m;
         size_t p = k;
@@ -80,8 +56,40 @@ WSN_CLONES static int factor(const wsn_model *md, wsn_work *w, cplx l)
     return 0;
 }
 
+WSN_CLONES static int factor(const wsn_model *md, wsn_work *w, cplx l)
+{
+    size_t m = (size_t)md->m;
+    double *ar = w->pq, *ai = w->pq + m * m, lr = creal(l), li = cimag(l);
+    const double *B = w->BK, *K = w->BK + m * m;
+    for (size_t i = 0; i < m * m; i++) {
+        ar[i] = lr * B[i] + K[i];
+        ai[i] = li * B[i];
+    }
+    for (size_t i = 0; i < m; i++) {
+        ar[i * m + i] += lr * lr - li * li;
+        ai[i * m + i] += 2.0 * lr * li;
+    }
+    /* + (1 - l) (B z0) z0^T + l (1 - l) z0 z0^T (the deflated zero pole) */
+    double tb[NB], tk[NK];
+    wsn_coefficients(md, w, tb, tk);
+    cplx f1 = 1.0 - l, f2 = l * (1.0 - l);
+    (void)tk;
+    for (size_t j = 0; j < m; j++) {
+        double zj = md->z0[j];
+        if (zj == 0.0)
+            continue;
+        for (size_t i = 0; i < m; i++) {
+            cplx add = (f1 * w->Bz[i] + f2 * md->z0[i]) * zj;
+            ar[j * m + i] += creal(add);
+            ai[j * m + i] += cimag(add);
+        }
+    }
+    return pq_lu(w, m);
+}
+
 /* (a cloned function must be static: its resolver would be exported otherwise) */
 int wsn_q_factor(const wsn_model *md, wsn_work *w, cplx l) { return factor(md, w, l); }
+int wsn_pq_factor(const wsn_model *md, wsn_work *w) { return pq_lu(w, (size_t)md->m); }
 
 static cplx q_at(const wsn_work *w, size_t m, size_t i, size_t j)
 {
