@@ -86,6 +86,17 @@ def nonlinear_sweep(t, T):
     return {**sweep(t, T), "contact_model": "nonlinear"}
 
 
+def viscous(t, T):
+    """A viscoelastic shaft (A = 0.02 held, the paper's freezing) with s0 and v changing at
+    every step as in :func:`ramp`: the realisation is rebuilt at every step."""
+    return {**ramp(t, T), "A": 0.02}
+
+
+def viscous_nonlinear(t, T):
+    """A = 0.05 held with the full adhesion law, v ramping and the torque sinusoid."""
+    return {**speed_ramp(t, T), "A": 0.05}
+
+
 def run_both(path, tmp, preset, h, steps, inputs):
     first = inputs(0.0, steps * h)
     nat = FmuInstance(path, tmp, "n", **first)
@@ -121,6 +132,8 @@ CASES += [(p, 1e-3, "slow") for p in ("full", "paper")]
 CASES += [("full", 1e-3, "braking"), ("full", 1e-3, "high_speed")]
 CASES += [(p, h, "nonlinear") for p in ("full", "paper") for h in (1e-3, 1e-4)]
 CASES += [(p, 1e-3, "nonlinear_sweep") for p in ("full", "paper")]
+CASES += [(p, h, "viscous") for p in ("full", "paper") for h in (1e-3, 1e-4)]
+CASES += [(p, 1e-3, "viscous_nonlinear") for p in ("full", "paper")]
 
 
 @pytest.mark.parametrize("preset,h,case", CASES, ids=[f"{p}-{h:g}-{c}" for p, h, c in CASES])
@@ -129,12 +142,13 @@ def test_native_equals_exact_zero_order_hold(native_fmus, tmp_path, preset, h, c
     Yn, Yp, Sn, Sp = run_both(native_fmus[preset], tmp_path, preset, h, steps,
                               {"ramp": ramp, "sweep": sweep, "slow": slow_crossing,
                                "braking": braking, "high_speed": high_speed,
-                               "nonlinear": speed_ramp, "nonlinear_sweep": nonlinear_sweep}[case])
+                               "nonlinear": speed_ramp, "nonlinear_sweep": nonlinear_sweep,
+                               "viscous": viscous, "viscous_nonlinear": viscous_nonlinear}[case])
     err = np.abs(Yn[:, :-1] - Yp[:, :-1]).max(axis=0) / scales(Yp)
     assert err.max() <= 1e-5, dict(zip(OUTPUTS, err))
     assert np.abs(Yn[:, -1] - Yp[:, -1]).max() <= 1e-5  # max_pole_real [1/s]
     assert Sn == Sp
-    if case not in ("ramp", "high_speed", "nonlinear"):  # the run crosses the boundary
+    if case in ("sweep", "slow", "braking", "nonlinear_sweep"):  # across the boundary
         assert True in Sp and False in Sp
         assert Yp[:, -1].max() > 1.0
 

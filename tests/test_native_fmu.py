@@ -96,7 +96,7 @@ BAD = [
     ("v", 0.0, "v = 0 m/s: must be >= 0.277778 m/s"),
     ("v", float("inf"), "v = inf: must be a finite number"),
     ("A", -0.2, "A = -0.2: must be >= 0"),
-    ("A", 0.1, "A = 0.1: the native FMU models the elastic shaft only"),
+    ("A", 100.0, "A = 100: Re(E* / E) = 1 - Gamma_c(w) = -0.24"),
     ("torque_excitation", float("nan"), "torque_excitation = nan: must be a finite number"),
     ("rho_ad", 0.0, "rho_ad = 0: must be > 0"),
     ("contact_model", "cubic", "contact_model = 'cubic': must be one of"),
@@ -326,9 +326,12 @@ def test_runtime_under_address_and_undefined_behaviour_sanitizers(fmu, tmp_path)
                     "-ldl", "-lm"], check=True)
     env = {"PATH": "/usr/bin:/bin", "ASAN_OPTIONS": "detect_leaks=1",
            "UBSAN_OPTIONS": "halt_on_error=1:print_stacktrace=1"}
-    for scenario in ("ramp", "sweep", "constant"):
-        r = subprocess.run([str(host), str(tmp_path / "fmu"), "WheelsetRailNative", scenario, "400",
-                            "1e-3"], env=env, capture_output=True, text=True, timeout=600)
+    runs = [("ramp", "400"), ("sweep", "400"), ("constant", "400"),
+            ("speed", "200", "contact_model=nonlinear"), ("ramp", "60", "A=0.02"),
+            ("speed", "60", "A=0.05", "contact_model=nonlinear")]
+    for scenario, steps, *starts in runs:
+        r = subprocess.run([str(host), str(tmp_path / "fmu"), "WheelsetRailNative", scenario, steps,
+                            "1e-3", *starts], env=env, capture_output=True, text=True, timeout=600)
         assert r.returncode in (0, 3) and "runtime error" not in r.stderr, r.stderr[-3000:]
         assert "ERROR: AddressSanitizer" not in r.stderr and "LeakSanitizer" not in r.stderr
         assert "failed_at=-1" in r.stdout or scenario == "sweep", r.stdout + r.stderr[-2000:]

@@ -75,12 +75,20 @@ def test_dll_imports_only_windows_dlls(windows):
     assert {"linux64", "win64"} <= set(fmpy.supported_platforms(str(windows["fmu"])))
 
 
-@pytest.mark.parametrize("scenario", ["ramp", "sweep"])
-def test_win64_under_wine_equals_linux64_at_every_step(windows, scenario):
+RUNS = {"ramp": ("ramp", ()), "sweep": ("sweep", ()),
+        "nonlinear": ("speed", ("contact_model=nonlinear",)),
+        "viscous": ("ramp", ("A=0.02",))}
+
+
+@pytest.mark.parametrize("name", list(RUNS))
+def test_win64_under_wine_equals_linux64_at_every_step(windows, name):
+    """Inputs changing at every step: s0 and v ramping, s0 across the peak, the full adhesion
+    law with v ramping, and a viscoelastic shaft (realised at every step)."""
+    scenario, starts = RUNS[name]
     out = {}
     for win in (True, False):
-        csv = windows["tmp"] / f"{scenario}-{'win' if win else 'linux'}.csv"
-        r = _run(windows, scenario, "300", "0.001", "--csv", str(csv), win=win)
+        csv = windows["tmp"] / f"{name}-{'win' if win else 'linux'}.csv"
+        r = _run(windows, scenario, "300", "0.001", "--csv", str(csv), *starts, win=win)
         assert r.returncode == 0, r.stdout + r.stderr[-2000:]
         out[win] = np.loadtxt(csv, delimiter=",")
     a, b = out[True], out[False]
