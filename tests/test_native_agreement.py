@@ -253,10 +253,13 @@ def test_rational_approximation_order_and_stability():
 
 
 def test_the_reports_check_against_exact_zoh(native_fmus):
-    """``analysis.native_check`` (the report's native-FMU section) on the ramp, both steps."""
-    from wheelset_model.analysis.native_check import native_against_exact
+    """``analysis.native_check`` (the report's native-FMU section): the ramp at both steps, the
+    nonlinear contact (a start-only parameter) and the viscoelastic shaft."""
+    from wheelset_model.analysis import native_check as nc
 
-    for h in (1e-3, 1e-4):
-        r = native_against_exact(native_fmus["full"], h=h, steps=200)
+    runs = [(nc.ramp_inputs, 1e-3), (nc.ramp_inputs, 1e-4), (nc.nonlinear_inputs, 1e-3),
+            (nc.viscous_inputs, 1e-3)]
+    for inputs, h in runs:
+        r = nc.native_against_exact(native_fmus["full"], h=h, steps=150, inputs=inputs)
         assert r["output_error"] <= 1e-5 and r["pole_error"] <= 1e-5 and r["stable_identical"]
         assert r["output_error"] > 0  # a different integrator: not the same numbers by accident

@@ -25,6 +25,22 @@ def ramp_inputs(t: float, T: float) -> dict:
             "vertical_force_right": 0.0}
 
 
+def nonlinear_inputs(t: float, T: float) -> dict:
+    """Nonlinear contact (a parameter, set at the start only): s0 = 0.009 held, v from 40 km/h at
+    1 m/s², an 800 N·m torque sinusoid, the 2 kN vertical force [SI]."""
+    return {**ramp_inputs(t, T), "contact_model": "nonlinear", "s0": 0.009,
+            "torque_excitation": 800 * math.sin(2 * math.pi * 15 * t)}
+
+
+def viscous_inputs(t: float, T: float) -> dict:
+    """A viscoelastic shaft, A = 0.02 held, with the inputs of :func:`ramp_inputs`."""
+    return {**ramp_inputs(t, T), "A": 0.02}
+
+
+#: Parameters among the inputs: set before the run only.
+_START_ONLY = ("contact_model",)
+
+
 def native_against_exact(fmu_path, preset: str = "full", h: float = 1e-3, steps: int = 300,
                          inputs=ramp_inputs) -> dict:
     """Step the native FMU (fmpy) and ``CoSimulation`` with ``discretisation = "exact"`` side by
@@ -43,10 +59,12 @@ def native_against_exact(fmu_path, preset: str = "full", h: float = 1e-3, steps:
     sim = spec.build_simulation({**spec.defaults(), "preset": preset, "discretisation": "exact",
                                  **first})
     session = FmuSession(fmu_path, first, h, name="check")
+    for k in _START_ONLY:
+        first.pop(k, None)
     Yn, Yp, same = [], [], True
     try:
         for i in range(steps):
-            u = inputs(i * h, steps * h)
+            u = {k: v for k, v in inputs(i * h, steps * h).items() if k not in _START_ONLY}
             for k, v in u.items():
                 session.set(k, v)
             session.do_step()

@@ -25,7 +25,7 @@ def native_fmu_section(out: Path, model_file, step) -> list[str]:
     import fmpy
 
     from wheelset_model.analysis.identification import compare_fmu_poles
-    from wheelset_model.analysis.native_check import native_against_exact
+    from wheelset_model.analysis import native_check as nc
     from wheelset_model.fmu import validate
     from wheelset_model.fmu.native import build_native_fmu
     from wheelset_model.units import kmh_to_ms
@@ -34,9 +34,13 @@ def native_fmu_section(out: Path, model_file, step) -> list[str]:
     fmu = build_native_fmu(out, model_file=model_file, check=False)
     problems = validate(fmu)
     rows = []
-    for h in (1e-3, 1e-4):
-        r = native_against_exact(fmu, h=h, steps=300)
-        rows.append(f"| {h * 1e3:g} ms | {r['steps']} | {r['output_error']:.2e} | "
+    runs = [("linear contact, s0 and v ramping", nc.ramp_inputs, 1e-3),
+            ("the same", nc.ramp_inputs, 1e-4),
+            ("nonlinear contact, v ramping, torque sinusoid", nc.nonlinear_inputs, 1e-3),
+            ("viscoelastic shaft A = 0.02, s0 and v ramping", nc.viscous_inputs, 1e-3)]
+    for what, inputs, h in runs:
+        r = nc.native_against_exact(fmu, h=h, steps=300, inputs=inputs)
+        rows.append(f"| {what} | {h * 1e3:g} ms | {r['steps']} | {r['output_error']:.2e} | "
                     f"{r['pole_error']:.1e} | {'yes' if r['stable_identical'] else 'NO'} |")
     poles = compare_fmu_poles(fmu, {"s0": 0.009, "v": kmh_to_ms(40.0), "preset": "full"})
     return ["## The native FMU", "",
@@ -44,10 +48,11 @@ def native_fmu_section(out: Path, model_file, step) -> list[str]:
             f"{'no problems' if not problems else problems}; platforms (fmpy) "
             f"{', '.join(fmpy.supported_platforms(str(fmu)))}; the linux64 binary needs "
             f"{', '.join(_needed(fmu))} only.", "",
-            "Against the Python FMU's runtime with exact zero-order hold, s0 and v changing at "
+            "Against the Python FMU's runtime with exact zero-order hold, inputs changing at "
             "every step (`analysis.native_check`):", "",
-            "| step | steps | largest output error / peak | max_pole_real error [1/s] | stable identical |",
-            "|---|---|---|---|---|", *rows, "",
+            "| run | step | steps | largest output error / peak | max_pole_real error [1/s] "
+            "| stable identical |",
+            "|---|---|---|---|---|---|", *rows, "",
             f"Poles identified from it as a black box (`fmu-poles`, linearise, s0 = 0.009, "
             f"40 km/h): {len(poles.direct)} poles, max relative error "
             f"{poles.max_relative_error:.1e}. Method and figures: `docs/fmu.md`.", ""]
