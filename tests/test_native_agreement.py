@@ -163,7 +163,7 @@ def core_lib(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("core")
     src = export.c_source_dir()
     lib = tmp / "core.so"
-    files = [str(src / f) for f in export.SOURCES if not f.startswith("fmi2")]
+    files = [str(src / f) for f in export.NUMERIC_SOURCES]
     subprocess.run([cc, *export.CFLAGS, "-shared", f"-I{src}", *files, "-fvisibility=default",
                     "-o", str(lib), "-lm"], check=True)
     return ctypes.CDLL(str(lib))

@@ -62,7 +62,7 @@ def test_validates_and_has_the_python_fmus_interface(fmu):
     with zipfile.ZipFile(fmu) as z:
         names = set(z.namelist())
     assert sources and all(f"sources/{s}" in names for s in sources)
-    assert {f"sources/{h}" for h in export.FMI_HEADERS} <= names
+    assert {f"sources/{h}" for h in export.FMI_HEADERS[2]} <= names
 
 
 @on_linux

@@ -276,6 +276,7 @@ def house_problems(xml: str) -> list[str]:
     """Our own rules beyond FMI: every interface variable has a description, every Real one a
     unit. Returns one line per problem (empty if none)."""
     root = ET.fromstring(xml)
+    fmi3 = root.get("fmiVersion", "").startswith("3")
     problems = []
     for sv in root.find("ModelVariables") or []:
         name, causality = sv.get("name"), sv.get("causality", "local")
@@ -283,7 +284,10 @@ def house_problems(xml: str) -> list[str]:
             continue
         if not sv.get("description"):
             problems.append(f'variable "{name}": no description')
-        if _type_element(sv).tag == "Real" and sv.find("Real").get("unit") is None:
+        if fmi3:  # the variable element is typed itself (Float64, ...)
+            if sv.tag == "Float64" and sv.get("unit") is None:
+                problems.append(f'variable "{name}": no unit')
+        elif _type_element(sv).tag == "Real" and sv.find("Real").get("unit") is None:
             problems.append(f'variable "{name}": no unit (add it to the slave\'s UNITS)')
     return problems
 

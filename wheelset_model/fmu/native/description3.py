@@ -3,8 +3,8 @@
 The FMI 3.0 FMU has the FMI 2.0 FMU's variables (names, value references, units, causality,
 variability, start values, descriptions) in the FMI 3 types — ``Real`` → ``Float64``,
 ``Integer`` → ``Int32``, ``Boolean``, ``String`` (its start as a ``<Start>`` element) — plus the
-independent variable ``time`` that FMI 3.0 requires, with the first value reference after the
-others.  The model structure is the same, with FMI 3.0's value references in place of FMI 2.0's
+independent variable ``time`` that FMI 3.0 requires, at the value reference after the pythonfmu
+FMU's variables.  The model structure is the same, with FMI 3.0's value references in place of FMI 2.0's
 1-based variable indices.  The C sources are listed in ``sources/buildDescription.xml``
 (:func:`build_description`), where FMI 3.0 keeps them.
 """
@@ -60,9 +60,10 @@ def _structure(parent: ET.Element, ms2: ET.Element, vr_of_index: dict) -> None:
             ET.SubElement(parent, tag, attrs)
 
 
-def model_description3(xml2: str, token: str) -> str:
+def model_description3(xml2: str, token: str, time_vr: int) -> str:
     """The FMI 3.0 description for the FMI 2.0 description ``xml2`` of the native FMU, with
-    instantiation token ``token``."""
+    instantiation token ``token`` and ``time`` at value reference ``time_vr`` (the runtime's
+    ``VR_TIME``, one past the pythonfmu FMU's variables)."""
     root2 = ET.fromstring(xml2)
     attrs = {k: v for k, v in root2.attrib.items()
              if k in ("modelName", "description", "author", "generationTool")}
@@ -76,7 +77,8 @@ def model_description3(xml2: str, token: str) -> str:
     mv = ET.SubElement(root, "ModelVariables")
     variables = root2.findall("ModelVariables/ScalarVariable")
     vr_of_index = {i + 1: sv.get("valueReference") for i, sv in enumerate(variables)}
-    time_vr = 1 + max(int(sv.get("valueReference")) for sv in variables)
+    if any(int(sv.get("valueReference")) == time_vr for sv in variables):
+        raise ValueError(f"value reference {time_vr} of time is taken")
     ET.SubElement(mv, "Float64", {"name": TIME, "valueReference": str(time_vr),
                                   "causality": "independent", "variability": "continuous",
                                   "unit": "s", "description": "simulation time"})

@@ -32,7 +32,9 @@ from wheelset_model.fmu.interface import MODEL_RESOURCE, VARIABLES, build_simula
 from wheelset_model.fmu.model_description import validate
 from wheelset_model.fmu.native import method
 from wheelset_model.fmu.native.data import NativeModel, PoleScan, native_model, pole_scan
+from wheelset_model.errors import WheelsetError
 from wheelset_model.fmu.native.description import build_constants, model_description
+from wheelset_model.fmu.native.description3 import build_description, model_description3
 from wheelset_model.rail.nonlinear import MAX_CONTACT_RATE_STEP
 from wheelset_model.rail.nonlinear import MAX_SUBSTEP as NONLINEAR_SUBSTEP
 from wheelset_model.rail.poles import STABILITY_TOLERANCE
@@ -40,12 +42,23 @@ from wheelset_model.rail.terms import MIN_SPEED
 
 MODEL_IDENTIFIER = "WheelsetRailNative"
 #: C sources of the runtime (package data), compiled in this order.
-SOURCES = ("wheelset_core.c", "wheelset_contact.c", "wheelset_visc.c", "wheelset_eigen.c",
-           "wheelset_poles.c", "wheelset_pairs.c", "wheelset_qep.c", "fmi2_wheelset.c",
-           "fmi2_wheelset_io.c", "fmi2_wheelset_state.c")
-HEADERS = ("wheelset_core.h", "wheelset_data.h", "wheelset_fmi.h")
+#: The numerical core (no model data, no FMI), and with it the version-independent instance
+#: (wheelset_instance.h).
+NUMERIC_SOURCES = ("wheelset_core.c", "wheelset_contact.c", "wheelset_visc.c",
+                   "wheelset_eigen.c", "wheelset_poles.c", "wheelset_pairs.c", "wheelset_qep.c")
+CORE_SOURCES = NUMERIC_SOURCES + ("wheelset_instance.c", "wheelset_access.c", "wheelset_state.c")
+#: The thin API layer of each FMI version.
+API_SOURCES = {2: ("fmi2_wheelset.c",), 3: ("fmi3_wheelset.c", "fmi3_unsupported.c")}
+#: The FMI 2.0 FMU's sources (the default build).
+SOURCES = CORE_SOURCES + API_SOURCES[2]
+HEADERS = ("wheelset_core.h", "wheelset_data.h", "wheelset_instance.h")
 DATA_SOURCE = "wheelset_data.c"
-FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+FMI_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
+               3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
+#: binaries/<platform> folder names of each FMI version.
+PLATFORMS = {2: ("linux64", "win64"), 3: ("x86_64-linux", "x86_64-windows")}
+#: File name of the FMU of each FMI version.
+FMU_NAMES = {2: f"{MODEL_IDENTIFIER}.fmu", 3: f"{MODEL_IDENTIFIER}-fmi3.fmu"}
 #: Bound on a tracked pole's error where it decides max_pole_real [1/s], and the safety factor
 #: on its first-order residual bound (docs/fmu.md).
 POLE_TOLERANCE = 1e-7
@@ -142,8 +155,8 @@ def data_source(nm: NativeModel, scan: PoleScan, guid: str) -> str:
     return "\n".join(out) + "\n"
 
 
-def compile_binary(src: Path, out: Path, cc: str | None = None) -> None:
-    """Compile the runtime in ``src`` into the shared library ``out``.
+def compile_binary(src: Path, out: Path, cc: str | None = None, sources=SOURCES) -> None:
+    """Compile the runtime in ``src`` (its files ``sources``) into the shared library ``out``.
 
     Raises
     ------
@@ -154,7 +167,7 @@ def compile_binary(src: Path, out: Path, cc: str | None = None) -> None:
     if shutil.which(cc) is None:
         raise FmuBuildError([f"C compiler {cc!r} not found: install one (e.g. gcc) or set CC"],
                             "native FMU build")
-    files = [str(src / s) for s in SOURCES + (DATA_SOURCE,)]
+    files = [str(src / s) for s in tuple(sources) + (DATA_SOURCE,)]
     cmd = [cc, *CFLAGS, "-shared", f"-I{src}", *files,
            "-Wl,--no-undefined", "-o", str(out), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
@@ -169,7 +182,7 @@ WIN_CFLAGS = ("-std=c99", "-O3", "-Wall", "-Wextra", "-Werror")
 WINDOWS_DLLS = frozenset({"kernel32.dll", "msvcrt.dll"})
 
 
-def compile_windows_binary(src: Path, out: Path) -> bool:
+def compile_windows_binary(src: Path, out: Path, sources=SOURCES) -> bool:
     """Cross-compile the runtime into the win64 DLL ``out`` with mingw-w64 (``MINGW_CC``
     overrides the compiler).  Returns False, with a warning, when no cross compiler is
     installed (the FMU then ships linux64 and its sources only).
@@ -186,7 +199,7 @@ def compile_windows_binary(src: Path, out: Path) -> bool:
         warnings.warn(f"{cc} not found: the FMU has no win64 binary (Debian: apt-get install "
                       "gcc-mingw-w64-x86-64; the FMU's sources/ build it elsewhere)", stacklevel=2)
         return False
-    files = [str(src / s) for s in SOURCES + (DATA_SOURCE,)]
+    files = [str(src / s) for s in tuple(sources) + (DATA_SOURCE,)]
     cmd = [cc, *WIN_CFLAGS, "-shared", "-static-libgcc", f"-I{src}", *files,
            "-Wl,--no-undefined", "-o", str(out)]
     proc = subprocess.run(cmd, capture_output=True, text=True)
@@ -210,8 +223,9 @@ def dll_imports(path: Path) -> list[str]:
 
 def build_native_fmu(out_dir: str | Path = ".", *, model_file: str | Path | None = None,
                      preset: str | None = "full", modes: int | None = 16,
-                     check: bool = True, windows: bool = True) -> Path:
-    """Write ``out_dir/WheelsetRailNative.fmu`` and return its path.
+                     check: bool = True, windows: bool = True, fmi: int = 2) -> Path:
+    """Write ``out_dir/WheelsetRailNative.fmu`` (FMI 2.0) or ``WheelsetRailNative-fmi3.fmu``
+    (FMI 3.0) and return its path.
 
     Parameters
     ----------
@@ -227,8 +241,11 @@ def build_native_fmu(out_dir: str | Path = ".", *, model_file: str | Path | None
         Validate the FMU (``fmpy.validation`` and our rules); the build fails listing every
         problem.
     windows : bool
-        Also cross-compile ``binaries/win64`` with mingw-w64 when it is installed (a warning
+        Also cross-compile the win64 binary with mingw-w64 when it is installed (a warning
         when it is not).
+    fmi : int
+        FMI version, 2 or 3: the same core and variables under the API layer of that version
+        (``time`` added as FMI 3.0's independent variable, ``docs/fmu.md``).
 
     Raises
     ------
@@ -237,6 +254,8 @@ def build_native_fmu(out_dir: str | Path = ".", *, model_file: str | Path | None
     FmuBuildError
         Compiler missing or failing, or the FMU not valid.
     """
+    if fmi not in API_SOURCES:
+        raise WheelsetError([f"fmi = {fmi!r}: must be 2 or 3 (FMI version)"], "native FMU build")
     values = dict(defaults(), preset=preset or "full", modes=16 if modes is None else modes,
                   discretisation="exact")
     out_dir = Path(out_dir)
@@ -256,20 +275,27 @@ def build_native_fmu(out_dir: str | Path = ".", *, model_file: str | Path | None
         guid = "{" + str(uuid.UUID(hashlib.sha256(data.encode()).hexdigest()[:32])) + "}"
         src = tmp / "sources"
         src.mkdir()
-        for f in SOURCES + HEADERS:
+        sources = CORE_SOURCES + API_SOURCES[fmi]
+        for f in sources + HEADERS:
             shutil.copyfile(c_source_dir() / f, src / f)
-        for f in FMI_HEADERS:
+        for f in FMI_HEADERS[fmi]:
             shutil.copyfile(fmi_headers_dir() / f, src / f)
         (src / DATA_SOURCE).write_text(data_source(nm, scan, guid), encoding="utf-8")
-        compile_binary(src, tmp / f"{MODEL_IDENTIFIER}.so")
-        win = windows and compile_windows_binary(src, tmp / f"{MODEL_IDENTIFIER}.dll")
-        xml = model_description(nm, guid, MODEL_IDENTIFIER, SOURCES + (DATA_SOURCE,))
-        fmu = out_dir / f"{MODEL_IDENTIFIER}.fmu"
+        compile_binary(src, tmp / f"{MODEL_IDENTIFIER}.so", sources=sources)
+        win = windows and compile_windows_binary(src, tmp / f"{MODEL_IDENTIFIER}.dll", sources)
+        xml = model_description(nm, guid, MODEL_IDENTIFIER, sources + (DATA_SOURCE,))
+        if fmi == 3:
+            xml = model_description3(xml, guid, len(VARIABLES))
+            (src / "buildDescription.xml").write_text(
+                build_description(MODEL_IDENTIFIER, sources + (DATA_SOURCE,)), encoding="utf-8")
+        linux, windows_dir = PLATFORMS[fmi]
+        fmu = out_dir / FMU_NAMES[fmi]
         with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("modelDescription.xml", xml)
-            z.write(tmp / f"{MODEL_IDENTIFIER}.so", f"binaries/linux64/{MODEL_IDENTIFIER}.so")
+            z.write(tmp / f"{MODEL_IDENTIFIER}.so", f"binaries/{linux}/{MODEL_IDENTIFIER}.so")
             if win:
-                z.write(tmp / f"{MODEL_IDENTIFIER}.dll", f"binaries/win64/{MODEL_IDENTIFIER}.dll")
+                z.write(tmp / f"{MODEL_IDENTIFIER}.dll",
+                        f"binaries/{windows_dir}/{MODEL_IDENTIFIER}.dll")
             for f in sorted(src.iterdir()):
                 z.write(f, f"sources/{f.name}")
             # the model it was built from: for the user, and for fmu-poles' direct solution

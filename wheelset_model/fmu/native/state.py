@@ -1,6 +1,6 @@
 """The native FMU's serialised state (``fmi2SerializeFMUstate``), read and written from Python.
 
-Layout (little-endian, the C struct ``State`` of ``c/wheelset_fmi.h`` on x86-64): the magic
+Layout (little-endian, the C struct ``State`` of ``c/wheelset_instance.h`` on x86-64): the magic
 ``WSN1``, the reduced size m (uint32), then time, s0, v, A, the three excitations and ρ_ad
 (float64), the contact model (int32, 0 = linear) and 4 bytes of padding, then the state
 vector (2m float64).  The FMU checks every state it is given (``docs/fmu.md``).

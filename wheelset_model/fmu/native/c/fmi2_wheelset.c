@@ -1,129 +1,20 @@
-/* FMI 2.0 co-simulation API of the native wheelset-rail FMU: a thin layer over wheelset_core.
- * Variables and value references are those of the pythonfmu FMU (docs/fmu.md). */
+/* FMI 2.0 co-simulation API of the native wheelset-rail FMU: a thin layer over the
+ * version-independent instance (wheelset_instance.h).  Variables and value references are
+ * those of the pythonfmu FMU (docs/fmu.md). */
 #include "fmi2Functions.h"
-#include "wheelset_core.h"
-#include "wheelset_data.h"
-#include "wheelset_fmi.h"
+#include "wheelset_instance.h"
 
-#include <math.h>
-#include <stdarg.h>
-#include <stdio.h>
 #include <stdlib.h>
-#include <string.h>
 
-void wsn_log(Instance *c, fmi2Status st, const char *fmt, ...)
+#define SELF ((Instance *)comp)
+
+static void relay_log(const Instance *c, wsn_status st, const char *category, const char *message)
 {
-    char msg[512];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(msg, sizeof msg, fmt, ap);
-    va_end(ap);
-    if (c->cb.logger && (st >= fmi2Warning || c->logging))
-        c->cb.logger(c->cb.componentEnvironment, c->name, st,
-                     st >= fmi2Error ? "logStatusError" : "logAll", "%s", msg);
+    fmi2CallbackLogger logger = (fmi2CallbackLogger)c->api_logger;
+    if (logger)
+        logger(c->env, c->name, (fmi2Status)st, category, "%s", message);
 }
 
-static void *alloc_(Instance *c, size_t n)
-{
-    return c->cb.allocateMemory ? c->cb.allocateMemory(n, 1) : calloc(n, 1);
-}
-
-static void free_(const fmi2CallbackFunctions *cb, void *p)
-{
-    if (!p)
-        return;
-    if (cb->freeMemory)
-        cb->freeMemory(p);
-    else
-        free(p);
-}
-
-/* ---- start values and checks ---------------------------------------------------------------- */
-
-void wsn_start_values(Instance *c)
-{
-    c->in.time = 0.0;
-    c->in.s0 = WSN_START_S0;
-    c->in.v = WSN_START_V;
-    c->in.A = 0.0;
-    memset(c->in.u, 0, sizeof c->in.u);
-    c->in.rho = c->md->law.rho;
-    c->in.nonlinear = 0;
-    memset(c->x, 0, 2 * (size_t)c->md->m * sizeof(double));
-    memset(c->refused, 0, sizeof c->refused);
-    c->w.valid = 0;
-    c->w.tracked = 0; /* the poles of the next start point from a full solution */
-}
-
-/* x as the shortest text that reads back as the same double (like Python's repr). */
-static const char *shortest(double x, char *buf, size_t len)
-{
-    for (int digits = 15; digits <= 17; digits++) {
-        snprintf(buf, len, "%.*g", digits, x);
-        if (strtod(buf, NULL) == x || !isfinite(x))
-            break;
-    }
-    return buf;
-}
-
-/* The problem with a Real value (NULL when fine), naming the variable, value and range. */
-const char *wsn_real_problem(const wsn_model *md, fmi2ValueReference vr, double x, char *buf,
-                             size_t len)
-{
-    const char *name = vr < WSN_VARIABLE_COUNT ? WSN_VARIABLE_NAMES[vr] : "?";
-    char num[32];
-    int bad = !isfinite(x) || (vr == VR_S0 && !(fabs(x) < 1.0)) ||
-              (vr == VR_V && !(x >= md->min_speed)) ||
-              (vr == VR_A && !(x >= 0.0 && 1.0 + x * md->visc_re > 0.0)) ||
-              (vr == VR_RHO && !(x > 0.0));
-    if (!bad) /* the path of every step: no formatting */
-        return NULL;
-    shortest(x, num, sizeof num);
-    if (!isfinite(x)) {
-        snprintf(buf, len, "%s = %s: must be a finite number", name, num);
-        return buf;
-    }
-    if (vr == VR_S0 && !(fabs(x) < 1.0))
-        snprintf(buf, len, "s0 = %s: must be |s0| < 1", num);
-    else if (vr == VR_V && !(x >= md->min_speed))
-        snprintf(buf, len, "v = %s m/s: must be >= %.6g m/s (1 km/h); creep damping f_ij/v "
-                 "is unbounded at standstill", num, md->min_speed);
-    else if (vr == VR_A && x < 0.0)
-        snprintf(buf, len, "A = %s: must be >= 0 (0: elastic shaft)", num);
-    else if (vr == VR_A && x > 0.0)
-        snprintf(buf, len, "A = %s: Re(E* / E) = 1 - Gamma_c(w) = %.6g at the freezing frequency w "
-                 "= %.6g rad/s: must be > 0; A must be below %.6g for this kernel", num,
-                 1.0 + x * md->visc_re, md->freezing_frequency, -1.0 / md->visc_re);
-    else if (vr == VR_RHO && !(x > 0.0))
-        snprintf(buf, len, "rho_ad = %s: must be > 0", num);
-    else
-        return NULL;
-    return buf;
-}
-
-int wsn_pending(const Instance *c)
-{
-    for (int i = 0; i < WSN_VARIABLE_COUNT; i++)
-        if (c->refused[i][0])
-            return i;
-    return -1;
-}
-
-int wsn_ensure_model(Instance *c, const char *what)
-{
-    wsn_work *w = &c->w;
-    if (w->valid && w->s0 == c->in.s0 && w->v == c->in.v && w->rho == c->in.rho
-        && w->nonlinear == c->in.nonlinear && w->visc == c->in.A)
-        return 0;
-    if (wsn_prepare(c->md, w, c->in.s0, c->in.v, c->in.rho, c->in.A, c->in.nonlinear) == 0)
-        return 0;
-    wsn_log(c, fmi2Error, "%s: the realisation of the viscoelastic shaft failed at s0 = %g, v = %g "
-            "m/s, A = %g (an eigenvalue iteration did not converge, or two modes reached one "
-            "frozen root)", what, c->in.s0, c->in.v, c->in.A);
-    return -1;
-}
-
-/* ---- life cycle ---------------------------------------------------------------------------- */
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
@@ -136,53 +27,20 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     (void)visible;
     if (!functions)
         return NULL;
-    Instance probe;
-    memset(&probe, 0, sizeof probe);
-    probe.cb = *functions;
-    snprintf(probe.name, sizeof probe.name, "%s", instanceName ? instanceName : "");
-    if (fmuType != fmi2CoSimulation) {
-        wsn_log(&probe, fmi2Error, "fmi2Instantiate: this FMU supports co-simulation only");
-        return NULL;
-    }
-    if (!guid || strcmp(guid, WSN_GUID) != 0) {
-        wsn_log(&probe, fmi2Error, "fmi2Instantiate: GUID %s does not match this binary's %s",
-              guid ? guid : "(null)", WSN_GUID);
-        return NULL;
-    }
-    Instance *c = alloc_(&probe, sizeof *c);
-    if (!c)
-        return NULL;
-    *c = probe;
-    c->md = &WSN_MODEL;
-    c->logging = loggingOn;
-    size_t n = 2 * (size_t)c->md->m;
-    c->memory = alloc_(c, n * sizeof(double) + wsn_work_bytes(c->md));
-    if (!c->memory) {
-        free_(functions, c);
-        return NULL;
-    }
-    c->x = (double *)c->memory;
-    wsn_work_init(c->md, &c->w, c->x + n);
-    c->mode = MODE_INSTANTIATED;
-    wsn_start_values(c);
-    return c;
+    wsn_host host = {"fmi2Instantiate", "GUID", relay_log, functions->componentEnvironment,
+                     (void (*)(void))functions->logger, functions->allocateMemory,
+                     functions->freeMemory};
+    return wsn_instantiate(&host, instanceName, guid, fmuType == fmi2CoSimulation ? NULL
+                           : "this FMU supports co-simulation only", loggingOn);
 }
 
-void fmi2FreeInstance(fmi2Component comp)
-{
-    Instance *c = comp;
-    if (!c)
-        return;
-    fmi2CallbackFunctions cb = c->cb;
-    free_(&cb, c->memory);
-    free_(&cb, c);
-}
+void fmi2FreeInstance(fmi2Component comp) { wsn_free_instance(SELF); }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean on, size_t n, const fmi2String cat[])
 {
     (void)n;
     (void)cat;
-    ((Instance *)comp)->logging = on;
+    SELF->logging = on;
     return fmi2OK;
 }
 
@@ -193,51 +51,173 @@ fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean tolDefined, fmi2R
     (void)tol;
     (void)stopDefined;
     (void)stop;
-    Instance *c = comp;
-    if (!isfinite(start)) {
-        wsn_log(c, fmi2Error, "fmi2SetupExperiment: startTime = %g: must be finite", start);
-        return fmi2Error;
-    }
-    c->in.time = start;
-    return fmi2OK;
+    return (fmi2Status)wsn_setup(SELF, start);
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component comp)
 {
-    ((Instance *)comp)->mode = MODE_INIT;
-    return fmi2OK;
+    return (fmi2Status)wsn_enter_initialisation(SELF);
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
 {
-    Instance *c = comp;
-    c->mode = MODE_STEP;
-    int p = wsn_pending(c);
-    if (p >= 0) {
-        wsn_log(c, fmi2Error, "initialisation failed: %s", c->refused[p]);
-        return fmi2Error;
-    }
-    if (wsn_ensure_model(c, "initialisation failed") != 0)
-        return fmi2Error;
-    /* the poles of the start point, and the tracking of those that can reach the axis: set-up,
-     * so that no step pays for a full eigen-solution */
-    if (wsn_poles(c->md, &c->w) != 0) {
-        wsn_log(c, fmi2Error, "initialisation failed: the eigenvalue iteration did not converge");
-        return fmi2Error;
-    }
+    return (fmi2Status)wsn_exit_initialisation(SELF);
+}
+
+fmi2Status fmi2Terminate(fmi2Component comp) { return (fmi2Status)wsn_terminate(SELF); }
+fmi2Status fmi2Reset(fmi2Component comp) { return (fmi2Status)wsn_reset(SELF); }
+
+/* ---- variables ------------------------------------------------------------------------------ */
+
+fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
+                       fmi2Real value[])
+{
+    return (fmi2Status)wsn_get_real(SELF, vr, nvr, value);
+}
+
+fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
+                       const fmi2Real value[])
+{
+    return (fmi2Status)wsn_set_real(SELF, vr, nvr, value);
+}
+
+fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
+                          fmi2Integer value[])
+{
+    return (fmi2Status)wsn_get_integer(SELF, vr, nvr, value);
+}
+
+fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
+                          const fmi2Integer value[])
+{
+    (void)value;
+    return (fmi2Status)wsn_set_integer(SELF, vr, nvr);
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
+                          fmi2Boolean value[])
+{
+    return (fmi2Status)wsn_get_boolean(SELF, vr, nvr, value);
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
+                          const fmi2Boolean value[])
+{
+    (void)value;
+    return (fmi2Status)wsn_set_boolean(SELF, vr, nvr);
+}
+
+fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
+                         fmi2String value[])
+{
+    return (fmi2Status)wsn_get_string(SELF, vr, nvr, value);
+}
+
+fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
+                         const fmi2String value[])
+{
+    return (fmi2Status)wsn_set_string(SELF, vr, nvr, value);
+}
+
+/* ---- the communication step ------------------------------------------------------------------- */
+
+fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
+{
+    (void)noSetPrior;
+    return (fmi2Status)wsn_do_step(SELF, t, h);
+}
+
+fmi2Status fmi2CancelStep(fmi2Component comp) { (void)comp; return fmi2Error; }
+
+fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Status *value)
+{
+    (void)comp;
+    (void)s;
+    *value = fmi2OK;
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Real *value)
+{
+    if (s != fmi2LastSuccessfulTime)
+        return fmi2Discard;
+    *value = SELF->in.time;
     return fmi2OK;
 }
 
-fmi2Status fmi2Terminate(fmi2Component comp)
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *v)
 {
-    ((Instance *)comp)->mode = MODE_TERMINATED;
+    (void)c; (void)s; (void)v;
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v)
+{
+    (void)c; (void)s; (void)v;
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *v)
+{
+    (void)c; (void)s; (void)v;
+    return fmi2Discard;
+}
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp, const fmi2ValueReference vr[],
+                                       size_t n, const fmi2Integer order[], const fmi2Real value[])
+{
+    (void)vr; (void)order; (void)value;
+    return n ? (fmi2Status)wsn_unsupported(SELF, "fmi2SetRealInputDerivatives (inputs are held)")
+             : fmi2OK;
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component comp, const fmi2ValueReference vr[],
+                                        size_t n, const fmi2Integer order[], fmi2Real value[])
+{
+    (void)vr; (void)order; (void)value;
+    return n ? (fmi2Status)wsn_unsupported(SELF, "fmi2GetRealOutputDerivatives") : fmi2OK;
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueReference u[],
+                                        size_t nu, const fmi2ValueReference z[], size_t nz,
+                                        const fmi2Real du[], fmi2Real dz[])
+{
+    (void)u; (void)nu; (void)z; (void)nz; (void)du; (void)dz;
+    return (fmi2Status)wsn_unsupported(SELF, "fmi2GetDirectionalDerivative");
+}
+
+/* ---- FMU state ----------------------------------------------------------------------------------- */
+
+fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state)
+{
+    return (fmi2Status)wsn_get_state(SELF, state);
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state)
+{
+    return (fmi2Status)wsn_set_state(SELF, state);
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *state)
+{
+    return (fmi2Status)wsn_free_state(SELF, state);
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate state, size_t *size)
+{
+    (void)state;
+    *size = wsn_state_size(SELF);
     return fmi2OK;
 }
 
-fmi2Status fmi2Reset(fmi2Component comp)
+fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate state, fmi2Byte data[],
+                                 size_t size)
 {
-    Instance *c = comp;
-    wsn_start_values(c);
-    c->mode = MODE_INSTANTIATED;
-    return fmi2OK;
+    return (fmi2Status)wsn_serialize(SELF, state, (unsigned char *)data, size);
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte data[], size_t size,
+                                   fmi2FMUstate *state)
+{
+    return (fmi2Status)wsn_deserialize(SELF, (const unsigned char *)data, size, state);
 }
