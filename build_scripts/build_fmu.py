@@ -2,6 +2,7 @@
 
 usage: python build_scripts/build_fmu.py [--model FILE] [--out DIR]
                                         [--runtime python|native] [--preset paper|full] [--modes N]
+                                        [--fmi 2|3]
 
 The same as ``wheelset build-fmu`` (which it runs), usable from a source tree without
 installing. Exit status 0 when the FMU was written and passes
@@ -26,6 +27,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="python (default): WheelsetRail.fmu; native: WheelsetRailNative.fmu")
     p.add_argument("--preset", choices=("paper", "full"), help="native only: the preset built in")
     p.add_argument("--modes", type=int, help="native only: modes of the reduction basis")
+    p.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                   help="FMI version (default 2; 3: native only, WheelsetRailNative-fmi3.fmu)")
     return p
 
 
@@ -38,6 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     argv += ["--model", args.model] if args.model else []
     argv += ["--preset", args.preset] if args.preset else []
     argv += ["--modes", str(args.modes)] if args.modes is not None else []
+    argv += ["--fmi", str(args.fmi)]
     return wheelset(argv)
 
 

@@ -64,6 +64,18 @@ def native_fmus(tmp_path_factory):
             for p in ("full", "paper")}
 
 
+@pytest.fixture(scope="session")
+def native_fmu3(tmp_path_factory):
+    """WheelsetRailNative-fmi3.fmu (FMI 3.0, preset full), built once for the session."""
+    import shutil
+
+    if shutil.which(os.environ.get("CC", "cc")) is None:
+        pytest.skip("no C compiler on this system")
+    from wheelset_model.fmu.native import build_native_fmu
+
+    return build_native_fmu(tmp_path_factory.mktemp("native_fmi3"), fmi=3)
+
+
 class FmuInstance:
     """An FMU of either runtime under fmpy's low-level API, initialised with ``start`` values,
     variables by name; :meth:`step` keeps the communication time."""

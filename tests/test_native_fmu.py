@@ -309,16 +309,19 @@ def test_compiled_host_20_runs_in_a_minimal_environment(c_host, fmu, tmp_path):
 
 
 @on_linux
-def test_runtime_under_address_and_undefined_behaviour_sanitizers(fmu, tmp_path):
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_runtime_under_address_and_undefined_behaviour_sanitizers(fmu, native_fmu3, tmp_path,
+                                                                   fmi):
     cc = shutil.which("gcc")
     if cc is None:
         pytest.skip("the sanitizers need gcc")
-    with zipfile.ZipFile(fmu) as z:
+    with zipfile.ZipFile(fmu if fmi == 2 else native_fmu3) as z:
         z.extractall(tmp_path / "fmu")
     src = tmp_path / "fmu" / "sources"
     san = ["-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-g", "-O1"]
-    so = tmp_path / "fmu" / "binaries" / "linux64" / "WheelsetRailNative.so"
-    files = [str(src / f) for f in export.SOURCES + (export.DATA_SOURCE,)]
+    so = (tmp_path / "fmu" / "binaries" / export.PLATFORMS[fmi][0] / "WheelsetRailNative.so")
+    sources = export.CORE_SOURCES + export.API_SOURCES[fmi]
+    files = [str(src / f) for f in sources + (export.DATA_SOURCE,)]
     subprocess.run([cc, "-std=c99", "-fPIC", "-shared", *san, f"-I{src}", *files, "-o", str(so),
                     "-lm"], check=True)
     host = tmp_path / "timed_host"

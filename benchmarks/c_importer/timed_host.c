@@ -4,6 +4,8 @@
  *
  * usage: timed_host <unzipped-fmu-dir> <model-identifier> <scenario> <steps> <step-size>
  *                   [--csv FILE] [name=value ...]
+ * An FMI 3.0 FMU (fmiVersion="3.0" in its modelDescription.xml) is run through its fmi3*
+ * functions (binaries/x86_64-linux or x86_64-windows), the same run.
  *
  * scenario (t = simulated time, T = steps x step-size):
  *   ramp      s0 = 0.005 + 0.002 t/T, v = 40 km/h + 1 m/s^2 t, torque 500 sin(2 pi 15 t) N.m,
@@ -21,6 +23,7 @@
 #define _DEFAULT_SOURCE
 #include <math.h>
 #include <stdarg.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -28,6 +31,7 @@
 #ifdef _WIN32 /* the same importer for a win64 binary: LoadLibrary/GetProcAddress */
 #include <windows.h>
 #define PLATFORM "win64"
+#define PLATFORM3 "x86_64-windows"
 #define SUFFIX ".dll"
 #define LOAD(path) ((void *)LoadLibraryA(path))
 #define SYMBOL(lib, name) ((void *)GetProcAddress((HMODULE)(lib), name))
@@ -35,6 +39,7 @@
 #else
 #include <dlfcn.h>
 #define PLATFORM "linux64"
+#define PLATFORM3 "x86_64-linux"
 #define SUFFIX ".so"
 #define LOAD(path) dlopen(path, RTLD_NOW | RTLD_LOCAL)
 #define SYMBOL(lib, name) dlsym(lib, name)
@@ -67,6 +72,66 @@ typedef fmi2Status (*GetBool_t)(fmi2Component, const fmi2ValueReference *, size_
 typedef fmi2Status (*SetString_t)(fmi2Component, const fmi2ValueReference *, size_t,
                                   const char *const *);
 typedef void (*Free_t)(fmi2Component);
+
+/* FMI 3.0 (an FMU whose modelDescription.xml says fmiVersion="3.0"): its functions, called
+ * through adapters of the FMI 2.0 shapes above, so that the run below is the same. */
+typedef void (*Log3_t)(void *, int, const char *, const char *);
+typedef void *(*Instantiate3_t)(const char *, const char *, const char *, bool, bool, bool, bool,
+                                const unsigned *, size_t, void *, Log3_t, void *);
+typedef int (*Enter3_t)(void *, bool, double, double, bool, double);
+typedef int (*SetF64_t)(void *, const unsigned *, size_t, const double *, size_t);
+typedef int (*GetF64_t)(void *, const unsigned *, size_t, double *, size_t);
+typedef int (*GetB3_t)(void *, const unsigned *, size_t, bool *, size_t);
+typedef int (*SetS3_t)(void *, const unsigned *, size_t, const char *const *, size_t);
+typedef int (*DoStep3_t)(void *, double, double, bool, bool *, bool *, bool *, double *);
+static struct {
+    Enter3_t enter;
+    SetF64_t set;
+    GetF64_t get;
+    GetB3_t get_bool;
+    SetS3_t set_string;
+    DoStep3_t step;
+} f3;
+
+static void logger3(void *env, int st, const char *cat, const char *msg)
+{
+    (void)env;
+    fprintf(stderr, "[timed %d %s] %s\n", st, cat ? cat : "", msg ? msg : "");
+}
+
+static fmi2Status setup3(fmi2Component c, fmi2Boolean a, double b, double t, fmi2Boolean d, double e)
+{
+    (void)c; (void)a; (void)b; (void)t; (void)d; (void)e; /* the start time goes with enter */
+    return fmi2OK;
+}
+static fmi2Status enter3(fmi2Component c) { return (fmi2Status)f3.enter(c, false, 0.0, 0.0, false, 0.0); }
+static fmi2Status set_real3(fmi2Component c, const fmi2ValueReference *vr, size_t n, const double *x)
+{
+    return (fmi2Status)f3.set(c, vr, n, x, n);
+}
+static fmi2Status get_real3(fmi2Component c, const fmi2ValueReference *vr, size_t n, double *x)
+{
+    return (fmi2Status)f3.get(c, vr, n, x, n);
+}
+static fmi2Status get_bool3(fmi2Component c, const fmi2ValueReference *vr, size_t n, fmi2Boolean *x)
+{
+    bool b[16];
+    fmi2Status st = n <= 16 ? (fmi2Status)f3.get_bool(c, vr, n, b, n) : fmi2Error;
+    for (size_t i = 0; st == fmi2OK && i < n; i++)
+        x[i] = b[i];
+    return st;
+}
+static fmi2Status set_string3(fmi2Component c, const fmi2ValueReference *vr, size_t n,
+                              const char *const *x)
+{
+    return (fmi2Status)f3.set_string(c, vr, n, x, n);
+}
+static fmi2Status do_step3(fmi2Component c, double t, double h, fmi2Boolean no_set)
+{
+    bool event, terminate, early;
+    double last;
+    return (fmi2Status)f3.step(c, t, h, no_set, &event, &terminate, &early, &last);
+}
 
 static void logger(void *env, const char *inst, fmi2Status st, const char *cat, const char *msg, ...)
 {
@@ -190,35 +255,58 @@ int main(int argc, char **argv)
         return 2;
     }
     char line[8192];
+    int v3 = 0;
     while (fgets(line, sizeof line, md) && !guid[0]) {
-        char *g = strstr(line, "guid=\"");
+        v3 |= strstr(line, "fmiVersion=\"3.0\"") != NULL;
+        char *g = strstr(line, v3 ? "instantiationToken=\"" : "guid=\"");
         if (g) {
-            g += 6;
+            g += v3 ? 20 : 6;
             size_t k = strcspn(g, "\"");
             memcpy(guid, g, k < sizeof guid ? k : sizeof guid - 1);
         }
     }
     fclose(md);
-    snprintf(path, sizeof path, "%s/binaries/" PLATFORM "/%s" SUFFIX, dir, model);
+    snprintf(path, sizeof path, "%s/binaries/%s/%s" SUFFIX, dir, v3 ? PLATFORM3 : PLATFORM, model);
     void *lib = LOAD(path);
     if (!lib) {
         fprintf(stderr, "loading %s: %s\n", path, LOAD_ERROR());
         return 2;
     }
-    Instantiate_t inst = (Instantiate_t)sym(lib, "fmi2Instantiate");
-    Setup_t setup = (Setup_t)sym(lib, "fmi2SetupExperiment");
-    Comp_t enter = (Comp_t)sym(lib, "fmi2EnterInitializationMode");
-    Comp_t exitInit = (Comp_t)sym(lib, "fmi2ExitInitializationMode");
-    Comp_t term = (Comp_t)sym(lib, "fmi2Terminate");
-    DoStep_t doStep = (DoStep_t)sym(lib, "fmi2DoStep");
-    SetReal_t setReal = (SetReal_t)sym(lib, "fmi2SetReal");
-    GetReal_t getReal = (GetReal_t)sym(lib, "fmi2GetReal");
-    GetBool_t getBool = (GetBool_t)sym(lib, "fmi2GetBoolean");
-    SetString_t setString = (SetString_t)sym(lib, "fmi2SetString");
-    Free_t freeInst = (Free_t)sym(lib, "fmi2FreeInstance");
+    const char *pre = v3 ? "fmi3" : "fmi2";
+    char fn[64];
+#define FN(name) (snprintf(fn, sizeof fn, "%s%s", pre, name), sym(lib, fn))
+    Comp_t exitInit = (Comp_t)FN("ExitInitializationMode");
+    Comp_t term = (Comp_t)FN("Terminate");
+    Free_t freeInst = (Free_t)FN("FreeInstance");
+    Setup_t setup = setup3;
+    Comp_t enter = enter3;
+    DoStep_t doStep = do_step3;
+    SetReal_t setReal = set_real3;
+    GetReal_t getReal = get_real3;
+    GetBool_t getBool = get_bool3;
+    SetString_t setString = set_string3;
+    fmi2Component c;
     Callbacks cb = {logger, calloc, free, NULL, NULL};
     snprintf(uri, sizeof uri, "file://%s/resources", dir);
-    fmi2Component c = inst("timed", 1, guid, uri, &cb, 0, 0);
+    if (v3) {
+        f3.enter = (Enter3_t)FN("EnterInitializationMode");
+        f3.set = (SetF64_t)FN("SetFloat64");
+        f3.get = (GetF64_t)FN("GetFloat64");
+        f3.get_bool = (GetB3_t)FN("GetBoolean");
+        f3.set_string = (SetS3_t)FN("SetString");
+        f3.step = (DoStep3_t)FN("DoStep");
+        c = ((Instantiate3_t)FN("InstantiateCoSimulation"))("timed", guid, uri, false, false, false,
+                                                            false, NULL, 0, NULL, logger3, NULL);
+    } else {
+        setup = (Setup_t)FN("SetupExperiment");
+        enter = (Comp_t)FN("EnterInitializationMode");
+        doStep = (DoStep_t)FN("DoStep");
+        setReal = (SetReal_t)FN("SetReal");
+        getReal = (GetReal_t)FN("GetReal");
+        getBool = (GetBool_t)FN("GetBoolean");
+        setString = (SetString_t)FN("SetString");
+        c = ((Instantiate_t)FN("Instantiate"))("timed", 1, guid, uri, &cb, 0, 0);
+    }
     if (!c)
         return 3;
     double s0 = 0.009, v = 40.0 / 3.6;

@@ -17,7 +17,7 @@ def cmd_build_fmu(args) -> int:
         from wheelset_model.fmu.native import build_native_fmu
 
         fmu = build_native_fmu(output_dir(args.out), model_file=args.model, preset=args.preset,
-                               modes=args.modes, check=False)
+                               modes=args.modes, check=False, fmi=args.fmi)
     else:
         from wheelset_model.fmu import build_fmu, slave_source
 
@@ -25,6 +25,9 @@ def cmd_build_fmu(args) -> int:
             raise WheelsetError(["--preset and --modes fix the model of the native FMU "
                                  "(--runtime native); the Python FMU takes them as parameters "
                                  "'preset' and 'modes' at run time"], "build-fmu")
+        if args.fmi != 2:
+            raise WheelsetError([f"--fmi {args.fmi}: the Python FMU is FMI 2.0 only (pythonfmu); "
+                                 "FMI 3.0 is built with --runtime native"], "build-fmu")
         fmu = build_fmu(slave_source(), output_dir(args.out), model_file=args.model)
     problems = validate(fmu)
     print(fmu)
@@ -57,7 +60,8 @@ def cmd_fmu_poles(args) -> int:
 
 def register(sub, common) -> dict:
     """Add ``build-fmu`` and ``fmu-poles``; no figures."""
-    b = sub.add_parser("build-fmu", help="build and validate WheelsetRail.fmu (FMI 2.0 co-simulation)")
+    b = sub.add_parser("build-fmu", help="build and validate WheelsetRail.fmu (FMI 2.0 "
+                       "co-simulation) or the native FMU (FMI 2.0 or 3.0)")
     b.add_argument("--model", metavar="FILE", help="model file (TOML) to embed; default: the paper wheelset")
     b.add_argument("--out", metavar="DIR", default=".", help="output folder (default: current)")
     b.add_argument("--runtime", choices=("python", "native"), default="python",
@@ -68,6 +72,9 @@ def register(sub, common) -> dict:
                    help="native only: the contact/damping preset built in (default full)")
     b.add_argument("--modes", type=int, default=None,
                    help="native only: undamped modes of the reduction basis (default 16)")
+    b.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                   help="FMI version (default 2); 3: WheelsetRailNative-fmi3.fmu, FMI 3.0 "
+                   "co-simulation from the same C core (native only)")
     b.set_defaults(func=cmd_build_fmu)
     p = sub.add_parser("fmu-poles", help="poles identified from an FMU beside the direct ones")
     p.add_argument("fmu", metavar="FMU", help="WheelsetRail.fmu")
