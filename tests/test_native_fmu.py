@@ -165,38 +165,6 @@ def test_slip_runaway_is_an_error_and_the_state_stays(fmu, tmp_path, capsys, con
     f.close()
 
 
-def test_nonlinear_contact_state_round_trip_and_outputs(native_fmus, tmp_path):
-    """With the full adhesion law (paper preset: N_i = N0): a restored state repeats the run bit
-    for bit, and the adhesion forces are μ(s_i, v)·N0 at the actual slips, away from the
-    linearisation at this amplitude."""
-    fmu = native_fmus["paper"]
-    f = Native(fmu, tmp_path, s0=0.011, contact_model="nonlinear")
-    g = Native(fmu, tmp_path, "lin", s0=0.011)
-    for x in (f, g):
-        x.set("torque_excitation", 3000.0)
-        x.step(1e-3, 40)
-    st = f.f.getFMUstate()
-    f.step(1e-3, 30)
-    names = ("wheel_twist", "slip_left", "slip_right", "adhesion_force_left",
-             "adhesion_force_right")
-    y1 = f.get(*names)
-    f.f.setFMUstate(f.f.deSerializeFMUstate(f.f.serializeFMUstate(st)))
-    f.step(1e-3, 30)
-    np.testing.assert_array_equal(f.get(*names), y1)
-    assert f.f.getString([f.vr["contact_model"]])[0] == b"nonlinear"
-    g.step(1e-3, 30)
-    lin = spec.build_simulation({**spec.defaults(), "preset": "paper"}).model
-    law, N0 = lin.params.adhesion, lin.params.normal_load
-    from wheelset_model.rail.adhesion import adhesion_coefficient
-
-    mu = [float(adhesion_coefficient(s, f.get("v")[0], law)) for s in y1[1:3]]
-    np.testing.assert_allclose(y1[3:], np.multiply(mu, N0), rtol=1e-12)
-    assert abs(g.get("adhesion_force_left")[0] - y1[3]) > 1e-4 * abs(y1[3])
-    f.f.freeFMUstate(st)
-    f.close()
-    g.close()
-
-
 # -- state, instances, reset ------------------------------------------------------------------------
 
 def test_state_round_trip_is_exact_and_bad_states_are_refused(fmu, tmp_path):

@@ -232,62 +232,62 @@ static int set_start(fmi2Component c, SetReal_t setReal, SetString_t setString, 
     return -1;
 }
 
-int main(int argc, char **argv)
+/* The importer's view of an FMU: the FMI 2.0 shapes (FMI 3.0 through the adapters above). */
+typedef struct {
+    Setup_t setup;
+    Comp_t enter, exitInit, term;
+    DoStep_t doStep;
+    SetReal_t setReal;
+    GetReal_t getReal;
+    GetBool_t getBool;
+    SetString_t setString;
+    Free_t freeInst;
+} Api;
+
+/* The instantiation token (guid) and version of the unzipped FMU in dir; 0, or -1 printed. */
+static int read_description(const char *dir, char *guid, size_t len, int *v3)
 {
-    if (argc < 6) {
-        fprintf(stderr, "usage: %s <fmu-dir> <model-identifier> <ramp|speed|constant|sweep> "
-                "<steps> <step-size> [--csv FILE] [name=value ...]\n", argv[0]);
-        return 1;
-    }
-    char path[4096], uri[4200], guid[128] = "";
-    const char *dir = argv[1], *model = argv[2], *scenario = argv[3];
-    int steps = atoi(argv[4]), first_arg = 6;
-    double h = strtod(argv[5], NULL);
-    FILE *csv = NULL;
-    if (argc > 7 && !strcmp(argv[6], "--csv")) {
-        csv = fopen(argv[7], "w");
-        first_arg = 8;
-    }
+    char path[4096], line[8192];
     snprintf(path, sizeof path, "%s/modelDescription.xml", dir);
     FILE *md = fopen(path, "r");
     if (!md) {
         fprintf(stderr, "cannot read %s\n", path);
-        return 2;
+        return -1;
     }
-    char line[8192];
-    int v3 = 0;
+    *v3 = 0;
     while (fgets(line, sizeof line, md) && !guid[0]) {
-        v3 |= strstr(line, "fmiVersion=\"3.0\"") != NULL;
-        char *g = strstr(line, v3 ? "instantiationToken=\"" : "guid=\"");
+        *v3 |= strstr(line, "fmiVersion=\"3.0\"") != NULL;
+        char *g = strstr(line, *v3 ? "instantiationToken=\"" : "guid=\"");
         if (g) {
-            g += v3 ? 20 : 6;
+            g += *v3 ? 20 : 6;
             size_t k = strcspn(g, "\"");
-            memcpy(guid, g, k < sizeof guid ? k : sizeof guid - 1);
+            memcpy(guid, g, k < len ? k : len - 1);
         }
     }
     fclose(md);
+    return 0;
+}
+
+/* Load the binary, find its functions and instantiate it (NULL printed on failure). */
+static fmi2Component load(const char *dir, const char *model, Api *api)
+{
+    char path[4096], uri[4200], guid[128] = "", fn[64];
+    int v3;
+    if (read_description(dir, guid, sizeof guid, &v3) != 0)
+        return NULL;
     snprintf(path, sizeof path, "%s/binaries/%s/%s" SUFFIX, dir, v3 ? PLATFORM3 : PLATFORM, model);
     void *lib = LOAD(path);
     if (!lib) {
         fprintf(stderr, "loading %s: %s\n", path, LOAD_ERROR());
-        return 2;
+        return NULL;
     }
     const char *pre = v3 ? "fmi3" : "fmi2";
-    char fn[64];
 #define FN(name) (snprintf(fn, sizeof fn, "%s%s", pre, name), sym(lib, fn))
-    Comp_t exitInit = (Comp_t)FN("ExitInitializationMode");
-    Comp_t term = (Comp_t)FN("Terminate");
-    Free_t freeInst = (Free_t)FN("FreeInstance");
-    Setup_t setup = setup3;
-    Comp_t enter = enter3;
-    DoStep_t doStep = do_step3;
-    SetReal_t setReal = set_real3;
-    GetReal_t getReal = get_real3;
-    GetBool_t getBool = get_bool3;
-    SetString_t setString = set_string3;
-    fmi2Component c;
-    Callbacks cb = {logger, calloc, free, NULL, NULL};
+    Api a = {setup3, enter3, (Comp_t)FN("ExitInitializationMode"), (Comp_t)FN("Terminate"),
+             do_step3, set_real3, get_real3, get_bool3, set_string3, (Free_t)FN("FreeInstance")};
+    static Callbacks cb = {logger, calloc, free, NULL, NULL};
     snprintf(uri, sizeof uri, "file://%s/resources", dir);
+    *api = a;
     if (v3) {
         f3.enter = (Enter3_t)FN("EnterInitializationMode");
         f3.set = (SetF64_t)FN("SetFloat64");
@@ -295,30 +295,50 @@ int main(int argc, char **argv)
         f3.get_bool = (GetB3_t)FN("GetBoolean");
         f3.set_string = (SetS3_t)FN("SetString");
         f3.step = (DoStep3_t)FN("DoStep");
-        c = ((Instantiate3_t)FN("InstantiateCoSimulation"))("timed", guid, uri, false, false, false,
-                                                            false, NULL, 0, NULL, logger3, NULL);
-    } else {
-        setup = (Setup_t)FN("SetupExperiment");
-        enter = (Comp_t)FN("EnterInitializationMode");
-        doStep = (DoStep_t)FN("DoStep");
-        setReal = (SetReal_t)FN("SetReal");
-        getReal = (GetReal_t)FN("GetReal");
-        getBool = (GetBool_t)FN("GetBoolean");
-        setString = (SetString_t)FN("SetString");
-        c = ((Instantiate_t)FN("Instantiate"))("timed", 1, guid, uri, &cb, 0, 0);
+        return ((Instantiate3_t)FN("InstantiateCoSimulation"))("timed", guid, uri, false, false,
+                                                               false, false, NULL, 0, NULL, logger3,
+                                                               NULL);
     }
+    api->setup = (Setup_t)FN("SetupExperiment");
+    api->enter = (Comp_t)FN("EnterInitializationMode");
+    api->doStep = (DoStep_t)FN("DoStep");
+    api->setReal = (SetReal_t)FN("SetReal");
+    api->getReal = (GetReal_t)FN("GetReal");
+    api->getBool = (GetBool_t)FN("GetBoolean");
+    api->setString = (SetString_t)FN("SetString");
+    return ((Instantiate_t)FN("Instantiate"))("timed", 1, guid, uri, &cb, 0, 0);
+#undef FN
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 6) {
+        fprintf(stderr, "usage: %s <fmu-dir> <model-identifier> <ramp|speed|constant|sweep> "
+                "<steps> <step-size> [--csv FILE] [name=value ...]\n", argv[0]);
+        return 1;
+    }
+    const char *scenario = argv[3];
+    int steps = atoi(argv[4]), first_arg = 6;
+    double h = strtod(argv[5], NULL);
+    FILE *csv = NULL;
+    if (argc > 7 && !strcmp(argv[6], "--csv")) {
+        csv = fopen(argv[7], "w");
+        first_arg = 8;
+    }
+    Api api;
+    fmi2Component c = load(argv[1], argv[2], &api);
     if (!c)
         return 3;
     double s0 = 0.009, v = 40.0 / 3.6;
-    if (setup(c, 0, 0.0, 0.0, 0, 0.0) != fmi2OK)
+    if (api.setup(c, 0, 0.0, 0.0, 0, 0.0) != fmi2OK)
         return 3;
     for (int k = first_arg; k < argc; k++)
-        if (set_start(c, setReal, setString, argv[k], &s0, &v) != 0)
+        if (set_start(c, api.setReal, api.setString, argv[k], &s0, &v) != 0)
             return 3;
     double *dt = malloc(sizeof(double) * (size_t)steps), y[NOUT], T = steps * h, u[5];
     const fmi2ValueReference in_vr[5] = {S0, V, TORQUE, VL, VR};
     inputs(scenario, 0.0, T, s0, v, u); /* the run's first inputs are its start values */
-    if (setReal(c, in_vr, 5, u) != fmi2OK || enter(c) != fmi2OK || exitInit(c) != fmi2OK)
+    if (api.setReal(c, in_vr, 5, u) != fmi2OK || api.enter(c) != fmi2OK || api.exitInit(c) != fmi2OK)
         return 3;
     fmi2ValueReference out_vr[NOUT], st_vr = STABLE;
     for (int k = 0; k < NOUT; k++)
@@ -329,13 +349,13 @@ int main(int argc, char **argv)
         fmi2Boolean stable;
         inputs(scenario, t, T, s0, v, u);
         double t0 = now();
-        fmi2Status st = setReal(c, in_vr, 5, u);
+        fmi2Status st = api.setReal(c, in_vr, 5, u);
         if (st == fmi2OK)
-            st = doStep(c, t, h, 1);
+            st = api.doStep(c, t, h, 1);
         if (st == fmi2OK)
-            st = getReal(c, out_vr, NOUT, y);
+            st = api.getReal(c, out_vr, NOUT, y);
         if (st == fmi2OK)
-            st = getBool(c, &st_vr, 1, &stable);
+            st = api.getBool(c, &st_vr, 1, &stable);
         dt[i] = now() - t0;
         if (st != fmi2OK) {
             failed = i;
@@ -357,8 +377,8 @@ int main(int argc, char **argv)
     printf("steps=%d mean=%.9g median=%.9g p99=%.9g max=%.9g first=%.9g failed_at=%d\n", steps,
            mean, steps ? dt[steps / 2] : 0.0, steps ? dt[(int)(0.99 * (steps - 1))] : 0.0,
            steps ? dt[steps - 1] : 0.0, first, failed);
-    term(c);
-    freeInst(c);
+    api.term(c);
+    api.freeInst(c);
     if (csv)
         fclose(csv);
     free(dt);

@@ -221,6 +221,38 @@ def dll_imports(path: Path) -> list[str]:
     return sorted({e.dll.decode().lower() for e in getattr(pe, "DIRECTORY_ENTRY_IMPORT", [])})
 
 
+def _package(tmp: Path, data: str, nm: NativeModel, guid: str, fmu: Path, fmi: int,
+             windows: bool) -> Path:
+    """Sources, binaries and description of FMI version ``fmi`` zipped into ``fmu`` (``tmp``
+    holds the model resource and receives the build)."""
+    src = tmp / "sources"
+    src.mkdir()
+    sources = CORE_SOURCES + API_SOURCES[fmi]
+    for f in sources + HEADERS:
+        shutil.copyfile(c_source_dir() / f, src / f)
+    for f in FMI_HEADERS[fmi]:
+        shutil.copyfile(fmi_headers_dir() / f, src / f)
+    (src / DATA_SOURCE).write_text(data, encoding="utf-8")
+    compile_binary(src, tmp / f"{MODEL_IDENTIFIER}.so", sources=sources)
+    win = windows and compile_windows_binary(src, tmp / f"{MODEL_IDENTIFIER}.dll", sources)
+    xml = model_description(nm, guid, MODEL_IDENTIFIER, sources + (DATA_SOURCE,))
+    if fmi == 3:
+        xml = model_description3(xml, guid, len(VARIABLES))
+        (src / "buildDescription.xml").write_text(
+            build_description(MODEL_IDENTIFIER, sources + (DATA_SOURCE,)), encoding="utf-8")
+    linux, windows_dir = PLATFORMS[fmi]
+    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("modelDescription.xml", xml)
+        z.write(tmp / f"{MODEL_IDENTIFIER}.so", f"binaries/{linux}/{MODEL_IDENTIFIER}.so")
+        if win:
+            z.write(tmp / f"{MODEL_IDENTIFIER}.dll", f"binaries/{windows_dir}/{MODEL_IDENTIFIER}.dll")
+        for f in sorted(src.iterdir()):
+            z.write(f, f"sources/{f.name}")
+        # the model it was built from: for the user, and for fmu-poles' direct solution
+        z.write(tmp / "res" / MODEL_RESOURCE, f"resources/{MODEL_RESOURCE}")
+    return fmu
+
+
 def build_native_fmu(out_dir: str | Path = ".", *, model_file: str | Path | None = None,
                      preset: str | None = "full", modes: int | None = 16,
                      check: bool = True, windows: bool = True, fmi: int = 2) -> Path:
@@ -273,33 +305,8 @@ def build_native_fmu(out_dir: str | Path = ".", *, model_file: str | Path | None
                                 "native FMU build")
         data = data_source(nm, scan, "{00000000-0000-0000-0000-000000000000}")
         guid = "{" + str(uuid.UUID(hashlib.sha256(data.encode()).hexdigest()[:32])) + "}"
-        src = tmp / "sources"
-        src.mkdir()
-        sources = CORE_SOURCES + API_SOURCES[fmi]
-        for f in sources + HEADERS:
-            shutil.copyfile(c_source_dir() / f, src / f)
-        for f in FMI_HEADERS[fmi]:
-            shutil.copyfile(fmi_headers_dir() / f, src / f)
-        (src / DATA_SOURCE).write_text(data_source(nm, scan, guid), encoding="utf-8")
-        compile_binary(src, tmp / f"{MODEL_IDENTIFIER}.so", sources=sources)
-        win = windows and compile_windows_binary(src, tmp / f"{MODEL_IDENTIFIER}.dll", sources)
-        xml = model_description(nm, guid, MODEL_IDENTIFIER, sources + (DATA_SOURCE,))
-        if fmi == 3:
-            xml = model_description3(xml, guid, len(VARIABLES))
-            (src / "buildDescription.xml").write_text(
-                build_description(MODEL_IDENTIFIER, sources + (DATA_SOURCE,)), encoding="utf-8")
-        linux, windows_dir = PLATFORMS[fmi]
-        fmu = out_dir / FMU_NAMES[fmi]
-        with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr("modelDescription.xml", xml)
-            z.write(tmp / f"{MODEL_IDENTIFIER}.so", f"binaries/{linux}/{MODEL_IDENTIFIER}.so")
-            if win:
-                z.write(tmp / f"{MODEL_IDENTIFIER}.dll",
-                        f"binaries/{windows_dir}/{MODEL_IDENTIFIER}.dll")
-            for f in sorted(src.iterdir()):
-                z.write(f, f"sources/{f.name}")
-            # the model it was built from: for the user, and for fmu-poles' direct solution
-            z.write(tmp / "res" / MODEL_RESOURCE, f"resources/{MODEL_RESOURCE}")
+        fmu = _package(tmp, data_source(nm, scan, guid), nm, guid, out_dir / FMU_NAMES[fmi],
+                       fmi, windows)
     if check:
         problems = validate(fmu)
         if problems:
