@@ -126,7 +126,13 @@ class WheelsetRail(Fmi2Slave):
     # -- life cycle -------------------------------------------------------------------------
 
     def exit_initialization_mode(self):
-        self._simulation()  # logs why, when the values do not make a model
+        sim = self._simulation()  # logs why, when the values do not make a model
+        if sim is not None:  # the native stepper (fast, linear contact) is set up here, not
+            try:             # in the first step
+                sim.native()
+            except Exception as exc:
+                self._build_error = f"initialisation failed: {exc}"
+                self.log(self._build_error, Fmi2Status.error)
 
     def do_step(self, current_time, step_size):
         sim = self._sim

@@ -189,7 +189,24 @@ def _stage(stage: Path, project_files, model_text: bytes) -> list[Path]:
         staged.append(target)
     (stage / MODEL_RESOURCE).write_bytes(model_text)
     ship_compiled_kernels(stage)
-    return staged + [stage / MODEL_RESOURCE]
+    return staged + [stage / MODEL_RESOURCE] + _native_stepper(stage)
+
+
+def _native_stepper(stage: Path) -> list[Path]:
+    """The native FMU's C core compiled for the Python FMU's fast linear steps
+    (:mod:`wheelset_model.fmu.native.stepper`), when a C compiler is at hand; otherwise a
+    warning, and the FMU's fast discretisation interpolates over boxes."""
+    import warnings
+
+    from wheelset_model.errors import WheelsetError
+    from wheelset_model.fmu.native.stepper import LIBRARY, compile_library
+
+    try:
+        return [compile_library(stage / LIBRARY)]
+    except WheelsetError as exc:
+        warnings.warn(f"the FMU has no native stepper ({exc}); its fast discretisation "
+                      "interpolates over boxes", stacklevel=3)
+        return []
 
 
 def ship_compiled_kernels(stage: Path) -> None:

@@ -258,6 +258,11 @@ def build_simulation(values: dict, resources: str | None = None):
                            contact_model=values.get("contact_model", "linear"),
                            discretisation=values.get("discretisation", "fast"))
         sim.set_inputs(**{n: values[n] for n in INPUTS})
+        if (values.get("discretisation", "fast"), values.get("contact_model", "linear")) == (
+                "fast", "linear"):  # the native FMU's C core steps it, made when first needed
+            from wheelset_model.fmu.native.stepper import for_model
+
+            sim.use_stepper(lambda: for_model(lin, resources))
     return sim
 
 

@@ -24,6 +24,7 @@ from wheelset_model.stepping.discretisation import BoxStep, Discretiser, check_d
 from wheelset_model.stepping.step_maps import outputs_of
 from wheelset_model.errors import WheelsetError
 from wheelset_model.rail.linear_model import INPUTS, OUTPUTS, LinearWheelsetModel, OperatingModel
+from wheelset_model.rail.terms import OperatingPoint
 from wheelset_model.units import KMH_PER_MS
 
 _INPUT_INDEX = {n: i for i, n in enumerate(INPUTS)}
@@ -54,6 +55,29 @@ class Outputs(dict):
         """A plain dict with every output."""
         self["max_pole_real"], self["stable"]  # noqa: B018 - fill the lazy entries
         return dict(self)
+
+
+class _NativePoles:
+    """``max_real`` and ``stable`` of the native stepper at the point it was prepared for (read
+    right after the step, as :class:`Outputs` does)."""
+
+    def __init__(self, stepper):
+        self._stepper, self._point, self._value = stepper, stepper.point, None
+
+    def _poles(self):
+        if self._value is None:
+            if self._stepper.point != self._point:
+                self._stepper.prepare(*self._point)
+            self._value = self._stepper.poles()
+        return self._value
+
+    @property
+    def max_real(self) -> float:
+        return self._poles()[0]
+
+    @property
+    def stable(self) -> bool:
+        return self._poles()[1]
 
 
 @dataclass
@@ -98,6 +122,7 @@ class CoSimulation:
         elif contact_model != "linear":
             raise WheelsetError([f"contact_model = {contact_model!r}: must be 'linear' or "
                                  "'nonlinear'"], "contact model")
+        self._stepper = None  # the C core (fmu.native.stepper), or a factory of it, or None
         self._op_cache: OrderedDict = OrderedDict()
         self._last = None  # (key, discretised model) of the last step
         self._y = None  # ((s0, v, A), discretised model, y) after the last step
@@ -154,6 +179,34 @@ class CoSimulation:
         else:
             st.u[_INPUT_INDEX[name]] = value
 
+    def use_stepper(self, stepper) -> None:
+        """Step through the native C core (:class:`~wheelset_model.fmu.native.stepper.
+        NativeStepper`, or a callable making it when first needed): ``fast`` with linear
+        contact, ``docs/fmu.md``."""
+        self._stepper, self._y = stepper, None
+
+    def native(self):
+        """The native stepper when this run uses one (made now if it was deferred), else None."""
+        stp = self._stepper
+        if stp is not None and not hasattr(stp, "step"):
+            stp = self._stepper = stp()  # None when the library cannot be had: boxes then
+        return stp
+
+    def _native_point(self, stp):
+        """Validate the operating point (as ``LinearWheelsetModel.at`` does) and prepare it."""
+        st = self.state
+        point = (st.s0, st.v, self.model.params.adhesion.rho, st.A)
+        if point != stp.point:
+            problems = OperatingPoint(st.s0, st.v).validate()
+            if not (isinstance(st.A, (int, float)) and math.isfinite(st.A) and st.A >= 0):
+                problems.append(f"A = {st.A!r}: must be a finite number >= 0 (0: elastic shaft)")
+            if problems:
+                raise WheelsetError(problems, "invalid operating point")
+            if st.A:
+                self.model.modulus_factor(st.A)  # raises for a storage modulus <= 0
+            stp.prepare(*point)
+        return stp
+
     # -- stepping -------------------------------------------------------------------------
 
     def _discrete(self, h: float):
@@ -180,19 +233,8 @@ class CoSimulation:
         """
         if not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0):
             raise WheelsetError([f"step size = {h!r} s: must be a finite number > 0"], "doStep")
-        dm = self._discrete(float(h))
         st = self.state
-        if self._nonlinear is not None:  # raises WheelsetError on slip run-away
-            # interpolated outputs come from the integrator's kernel; exact ones as C x + D u +
-            # y0 here, the same arithmetic as outputs() at a point not stepped yet
-            box = isinstance(dm, BoxStep)
-            x = self._nonlinear.advance(st.x, st.u, st.s0, st.v, st.A, float(h), st.time,
-                                        None, dm if box else None)
-            y = self._nonlinear.last_output if box else dm.output(x, st.u)
-            finite = True  # the integrator raises on a state that is not finite
-        else:
-            x, y = dm.advance(st.x, st.u)
-            finite = math.isfinite(x @ x)  # one BLAS call; inf or NaN anywhere makes it so
+        dm, x, y, finite = self._advance(float(h))
         if not (finite and abs(y[1]) < 1.0 and abs(y[2]) < 1.0):
             if not finite:
                 raise WheelsetError([f"state is no longer finite after the step at t = "
@@ -206,6 +248,26 @@ class CoSimulation:
         st.time += h
         self._y = ((st.s0, st.v, st.A), dm, y)
 
+    def _advance(self, h: float):
+        """(poles view, new state, outputs, finite) of a step h [s] from the current state."""
+        st = self.state
+        stp = self.native()
+        if stp is not None:  # the C core (linear contact, fast)
+            stp = self._native_point(stp)
+            x, y = stp.step(st.x, st.u, h)  # raises on a state that is not finite
+            return _NativePoles(stp), x, y, True
+        dm = self._discrete(h)
+        if self._nonlinear is not None:  # raises WheelsetError on slip run-away
+            # interpolated outputs come from the integrator's kernel; exact ones as C x + D u +
+            # y0 here, the same arithmetic as outputs() at a point not stepped yet
+            box = isinstance(dm, BoxStep)
+            x = self._nonlinear.advance(st.x, st.u, st.s0, st.v, st.A, h, st.time, None,
+                                        dm if box else None)
+            y = self._nonlinear.last_output if box else dm.output(x, st.u)
+            return dm, x, y, True  # the integrator raises on a state that is not finite
+        x, y = dm.advance(st.x, st.u)
+        return dm, x, y, math.isfinite(x @ x)  # one BLAS call: inf or NaN anywhere makes it so
+
     def outputs(self) -> "Outputs":
         """Current outputs (``OUTPUTS`` names, SI) plus ``max_pole_real`` [1/s] and ``stable``
         (these two are computed when first read)."""
@@ -213,6 +275,9 @@ class CoSimulation:
         cached = self._y
         if cached is not None and cached[0] == (st.s0, st.v, st.A):
             dm, y = cached[1], cached[2]
+        elif self.native() is not None:  # the C core at a point not stepped yet
+            stp = self._native_point(self.native())
+            dm, y = _NativePoles(stp), stp.outputs(st.x)
         else:  # no step at this operating point yet
             dm = self.operating_model()
             y = outputs_of(dm, st.x, st.u)
