@@ -131,10 +131,11 @@ def modal_solve_vs_ross(quick):
 
 @benchmark
 def fmu_dostep(quick):
-    """doStep of WheelsetRail.fmu beside an empty pythonfmu FMU with the same interface and
-    the same call sequence (set 4 inputs, doStep, get the 10 Real outputs and ``stable``),
-    interleaved rounds in one process, at h = 1 ms and 0.1 ms; then the real-time factor of
-    a 100 s run at 1 kHz (wall time / simulated time)."""
+    """Steady state: doStep of WheelsetRail.fmu beside an empty pythonfmu FMU with the same
+    interface and the same call sequence (set 4 inputs, doStep, get the 10 Real outputs and
+    ``stable``), interleaved rounds in one process after a warm-up, ramps restarted per block,
+    at h = 1 ms and 0.1 ms; then the real-time factor of a 100 s run at 1 kHz (wall time /
+    simulated time).  Whole runs, nothing warmed up or restarted: ``fmu_whole_runs``."""
     import tempfile
 
     from wheelset_model.fmu import build_fmu
@@ -160,7 +161,7 @@ def fmu_dostep(quick):
                         ours.append(inst.run(CASES[case][1], m, h))
                         ratio.append(ours[-1] / ref[-1])
                     a, b = statistics.median(ours), statistics.median(ref)
-                    print(f"FMU doStep h = {h * 1e3:g} ms, {case:<34} {method:<5}  ours "
+                    print(f"steady state: FMU doStep h = {h * 1e3:g} ms, {case:<34} {method:<5}  ours "
                           f"{a * 1e6:8.1f} µs   empty FMU {b * 1e6:6.1f} µs   ratio "
                           f"{statistics.median(ratio):6.2f}")
                     inst.close()
@@ -260,7 +261,7 @@ class _Instance:
     ``where``: extraction folder (no spaces or commas: pythonfmu 0.7's wrapper crashes on
     such resource paths)."""
 
-    def __init__(self, path, where, start):
+    def __init__(self, path, where, start, reals=None):
         from fmpy import extract, read_model_description
         from fmpy.fmi2 import FMU2Slave
 
@@ -277,6 +278,8 @@ class _Instance:
         f.enterInitializationMode()
         for name, value in start.items():
             f.setString([vr[name]], [value])
+        for name, value in (reals or {}).items():
+            f.setReal([vr[name]], [value])
         f.exitInitializationMode()
         self.vin = [vr[n] for n in ("s0", "v", "A", "torque_excitation")]
         self.vout = [vr[n] for n in OUTPUTS] + [vr["max_pole_real"]]
@@ -319,6 +322,13 @@ class _Instance:
 @benchmark
 def native_fmu(quick):
     from native_fmu import native_fmu as run
+
+    run(quick)
+
+
+@benchmark
+def fmu_whole_runs(quick):
+    from fmu_whole_runs import fmu_whole_runs as run
 
     run(quick)
 

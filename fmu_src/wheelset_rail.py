@@ -127,9 +127,10 @@ class WheelsetRail(Fmi2Slave):
 
     def exit_initialization_mode(self):
         sim = self._simulation()  # logs why, when the values do not make a model
-        if sim is not None:  # the native stepper (fast, linear contact) is set up here, not
-            try:             # in the first step
-                sim.native()
+        if sim is not None:  # the native stepper (fast, linear contact) and the poles of the
+            try:             # start point are set up here, not in the first step
+                if sim.native() is not None:
+                    sim.outputs().complete()
             except Exception as exc:
                 self._build_error = f"initialisation failed: {exc}"
                 self.log(self._build_error, Fmi2Status.error)

@@ -24,7 +24,7 @@ from wheelset_model.stepping.discretisation import BoxStep, Discretiser, check_d
 from wheelset_model.stepping.step_maps import outputs_of
 from wheelset_model.errors import WheelsetError
 from wheelset_model.rail.linear_model import INPUTS, OUTPUTS, LinearWheelsetModel, OperatingModel
-from wheelset_model.rail.terms import OperatingPoint
+from wheelset_model.rail.terms import MIN_SPEED, OperatingPoint
 from wheelset_model.units import KMH_PER_MS
 
 _INPUT_INDEX = {n: i for i, n in enumerate(INPUTS)}
@@ -184,6 +184,7 @@ class CoSimulation:
         NativeStepper`, or a callable making it when first needed): ``fast`` with linear
         contact, ``docs/fmu.md``."""
         self._stepper, self._y = stepper, None
+        self._rho = self.model.params.adhesion.rho
 
     def native(self):
         """The native stepper when this run uses one (made now if it was deferred), else None."""
@@ -192,11 +193,22 @@ class CoSimulation:
             stp = self._stepper = stp()  # None when the library cannot be had: boxes then
         return stp
 
+    def _native_poles(self, stp):
+        """The poles view of the stepper's point, kept while the point stays (constant inputs
+        then read them once)."""
+        view = getattr(self, "_poles_view", None)
+        if view is None or view._point != stp.point:
+            view = self._poles_view = _NativePoles(stp)
+        return view
+
     def _native_point(self, stp):
         """Validate the operating point (as ``LinearWheelsetModel.at`` does) and prepare it."""
         st = self.state
-        point = (st.s0, st.v, self.model.params.adhesion.rho, st.A)
+        point = (st.s0, st.v, self._rho, st.A)
         if point != stp.point:
+            if abs(st.s0) < 1.0 and MIN_SPEED <= st.v < math.inf and st.A == 0.0:
+                stp.prepare(*point)  # the path of every step while s0 and v move
+                return stp
             problems = OperatingPoint(st.s0, st.v).validate()
             if not (isinstance(st.A, (int, float)) and math.isfinite(st.A) and st.A >= 0):
                 problems.append(f"A = {st.A!r}: must be a finite number >= 0 (0: elastic shaft)")
@@ -255,7 +267,7 @@ class CoSimulation:
         if stp is not None:  # the C core (linear contact, fast)
             stp = self._native_point(stp)
             x, y = stp.step(st.x, st.u, h)  # raises on a state that is not finite
-            return _NativePoles(stp), x, y, True
+            return self._native_poles(stp), x, y, True
         dm = self._discrete(h)
         if self._nonlinear is not None:  # raises WheelsetError on slip run-away
             # interpolated outputs come from the integrator's kernel; exact ones as C x + D u +
@@ -277,7 +289,7 @@ class CoSimulation:
             dm, y = cached[1], cached[2]
         elif self.native() is not None:  # the C core at a point not stepped yet
             stp = self._native_point(self.native())
-            dm, y = _NativePoles(stp), stp.outputs(st.x)
+            dm, y = self._native_poles(stp), stp.outputs(st.x)
         else:  # no step at this operating point yet
             dm = self.operating_model()
             y = outputs_of(dm, st.x, st.u)

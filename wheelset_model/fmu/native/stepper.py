@@ -128,7 +128,7 @@ class NativeStepper:
                 ("wsn_model_bytes", ctypes.c_size_t, []), ("wsn_model_check", d, [vp]),
                 ("wsn_work_new", vp, [vp]), ("wsn_work_delete", None, [vp]),
                 ("wsn_prepare", ctypes.c_int, [vp, vp, d, d, d, d, ctypes.c_int]),
-                ("wsn_stepper_advance", ctypes.c_int, [vp, vp, vp, vp, d, vp]),
+                ("wsn_stepper_advance", ctypes.c_int, [vp, vp, vp, vp, vp, vp, d, vp, vp]),
                 ("wsn_stepper_poles", ctypes.c_int, [vp, vp, vp]),
                 ("wsn_outputs", None, [vp, vp, vp, vp])):
             getattr(lib, name).restype, getattr(lib, name).argtypes = res, args
@@ -154,10 +154,13 @@ class NativeStepper:
         if not self._work:
             raise MemoryError("native stepper workspace")
         self.n = 2 * nm.m
-        self.T, self.Ti = nm.transform, np.linalg.inv(nm.transform)
+        self.T = np.asfortranarray(nm.transform, float)  # column-major for the C matvec
+        self.Ti = np.asfortranarray(np.linalg.inv(nm.transform), float)
         # buffers the C code reads and writes, by address (no conversion per call)
         self._xn, self._u, self._y, self._mr = np.zeros(self.n), np.zeros(3), np.zeros(9), np.zeros(1)
-        self._addr = [a.ctypes.data for a in (self._xn, self._u, self._y, self._mr)]
+        self._x = np.zeros(self.n)
+        self._addr = [a.ctypes.data for a in (self._xn, self._u, self._y, self._mr, self.T,
+                                              self.Ti, self._x)]
         self.point = None
 
     def __del__(self):
@@ -180,15 +183,15 @@ class NativeStepper:
         """(state, outputs) after a step h [s] from x with the inputs u held (library
         coordinates; every step starts from them, so that a restored state repeats a run bit
         for bit)."""
-        np.matmul(self.T, x, out=self._xn)
+        self._x[:] = x
         self._u[:] = u
-        xa, ua, ya, _ = self._addr
-        rc = self._lib.wsn_stepper_advance(self._md, self._work, xa, ua, h, ya)
+        xn, ua, ya, _, T, Ti, xa = self._addr
+        rc = self._lib.wsn_stepper_advance(self._md, self._work, T, Ti, xa, ua, h, ya, xn)
         if rc != 0:
             raise WheelsetError([("state is no longer finite after the step (growth beyond "
                                   "floating point range)") if rc == -2
                                  else "singular iteration matrix"], "doStep")
-        return self.Ti @ self._xn, self._y.copy()
+        return self._x.copy(), self._y.copy()
 
     def outputs(self, x: np.ndarray) -> np.ndarray:
         """The outputs (``OUTPUTS``, SI) at state x (library coordinates), without stepping."""

@@ -5,7 +5,6 @@
 
 #include <stddef.h>
 #include <stdlib.h>
-#include <string.h>
 
 /* sizeof and a checksum of fields spread over the struct: Python checks its view of the
  * layout (parsed from wheelset_core.h) against the compiler's. */
@@ -42,17 +41,33 @@ const double *wsn_work_state(const wsn_work *w) { return w->t3; }
 double wsn_work_max_real(const wsn_work *w) { return w->max_real; }
 int wsn_work_stable(const wsn_work *w) { return w->stable; }
 
-/* One step of the Python FMU: x (native coordinates) advanced in place over h with u held and
- * the outputs y at the new state; the core's codes (0 done, -1 singular, -2 not finite, with x
- * then unspecified: the caller reloads it). */
-int wsn_stepper_advance(const wsn_model *md, wsn_work *w, double *x, const double *u, double h,
-                        double *y)
+/* n x n (column-major) times x into out: column by column, so the updates vectorise */
+static void matvec(const double *a, const double *x, double *restrict out, size_t n)
 {
-    int rc = wsn_step(md, w, x, u, h);
+    for (size_t i = 0; i < n; i++)
+        out[i] = 0.0;
+    for (size_t j = 0; j < n; j++) {
+        const double *restrict c = a + j * n;
+        double xj = x[j];
+        for (size_t i = 0; i < n; i++)
+            out[i] += c[i] * xj;
+    }
+}
+
+/* One step of the Python FMU: x (the library's coordinates, x_native = T x, T and Ti column-
+ * major) advanced in place
+ * over h with u held, and the outputs y at the new state; xn: 2m of scratch.  The core's codes
+ * (0 done, -1 singular, -2 not finite: x is left unchanged then). */
+int wsn_stepper_advance(const wsn_model *md, wsn_work *w, const double *T, const double *Ti,
+                        double *x, const double *u, double h, double *y, double *xn)
+{
+    size_t n = 2 * (size_t)md->m;
+    matvec(T, x, xn, n);
+    int rc = wsn_step(md, w, xn, u, h);
     if (rc != 0)
         return rc;
-    memcpy(x, w->t3, 2 * (size_t)md->m * sizeof(double));
-    wsn_outputs(md, w, x, y);
+    wsn_outputs(md, w, w->t3, y);
+    matvec(Ti, w->t3, x, n);
     return 0;
 }
 
