@@ -182,7 +182,7 @@ class CoSimulation:
     def use_stepper(self, stepper) -> None:
         """Step through the native C core (:class:`~wheelset_model.fmu.native.stepper.
         NativeStepper`, or a callable making it when first needed): ``fast`` with linear
-        contact, ``docs/fmu.md``."""
+        contact and the elastic shaft (A = 0), ``docs/fmu.md``."""
         self._stepper, self._y = stepper, None
         self._rho = self.model.params.adhesion.rho
 
@@ -202,20 +202,14 @@ class CoSimulation:
         return view
 
     def _native_point(self, stp):
-        """Validate the operating point (as ``LinearWheelsetModel.at`` does) and prepare it."""
+        """Validate the operating point (as ``LinearWheelsetModel.at`` does) and prepare it (the
+        elastic shaft: a viscoelastic one is discretised exactly, as ``fast`` always did)."""
         st = self.state
         point = (st.s0, st.v, self._rho, st.A)
         if point != stp.point:
-            if abs(st.s0) < 1.0 and MIN_SPEED <= st.v < math.inf and st.A == 0.0:
-                stp.prepare(*point)  # the path of every step while s0 and v move
-                return stp
-            problems = OperatingPoint(st.s0, st.v).validate()
-            if not (isinstance(st.A, (int, float)) and math.isfinite(st.A) and st.A >= 0):
-                problems.append(f"A = {st.A!r}: must be a finite number >= 0 (0: elastic shaft)")
-            if problems:
-                raise WheelsetError(problems, "invalid operating point")
-            if st.A:
-                self.model.modulus_factor(st.A)  # raises for a storage modulus <= 0
+            if not (abs(st.s0) < 1.0 and MIN_SPEED <= st.v < math.inf):
+                raise WheelsetError(OperatingPoint(st.s0, st.v).validate(),
+                                    "invalid operating point")
             stp.prepare(*point)
         return stp
 
@@ -263,8 +257,8 @@ class CoSimulation:
     def _advance(self, h: float):
         """(poles view, new state, outputs, finite) of a step h [s] from the current state."""
         st = self.state
-        stp = self.native()
-        if stp is not None:  # the C core (linear contact, fast)
+        stp = self.native() if st.A == 0.0 else None
+        if stp is not None:  # the C core (linear contact, fast, elastic shaft)
             stp = self._native_point(stp)
             x, y = stp.step(st.x, st.u, h)  # raises on a state that is not finite
             return self._native_poles(stp), x, y, True
@@ -287,7 +281,7 @@ class CoSimulation:
         cached = self._y
         if cached is not None and cached[0] == (st.s0, st.v, st.A):
             dm, y = cached[1], cached[2]
-        elif self.native() is not None:  # the C core at a point not stepped yet
+        elif st.A == 0.0 and self.native() is not None:  # the C core, a point not stepped yet
             stp = self._native_point(self.native())
             dm, y = self._native_poles(stp), stp.outputs(st.x)
         else:  # no step at this operating point yet
@@ -304,6 +298,7 @@ class CoSimulation:
 
     def get_state(self) -> RuntimeState:
         """A deep copy of the state."""
+        self._forget()
         st = self.state
         return RuntimeState(st.time, st.x.copy(), st.s0, st.v, st.A, st.u.copy())
 
@@ -314,6 +309,7 @@ class CoSimulation:
         self.state = RuntimeState(state.time, state.x.copy(), state.s0, state.v, state.A,
                                   state.u.copy())
         self._y = None
+        self._forget()
 
     def reset(self, s0=None, v=None, A=None) -> None:
         """Back to t = 0, x = 0, u = 0 (operating point kept unless given)."""
@@ -322,3 +318,11 @@ class CoSimulation:
                                   st.v if v is None else v, st.A if A is None else A,
                                   np.zeros_like(st.u))
         self._y = None
+        self._forget()
+
+    def _forget(self) -> None:
+        """Saved, restored and reset states: the native stepper's steps after them take the
+        same path (:meth:`~wheelset_model.fmu.native.stepper.NativeStepper.forget`)."""
+        stp = self._stepper
+        if stp is not None and hasattr(stp, "forget"):
+            stp.forget()

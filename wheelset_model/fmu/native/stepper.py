@@ -130,7 +130,7 @@ class NativeStepper:
                 ("wsn_prepare", ctypes.c_int, [vp, vp, d, d, d, d, ctypes.c_int]),
                 ("wsn_stepper_advance", ctypes.c_int, [vp, vp, vp, vp, vp, vp, d, vp, vp]),
                 ("wsn_stepper_poles", ctypes.c_int, [vp, vp, vp]),
-                ("wsn_outputs", None, [vp, vp, vp, vp])):
+                ("wsn_outputs", None, [vp, vp, vp, vp]), ("wsn_stepper_forget", None, [vp])):
             getattr(lib, name).restype, getattr(lib, name).argtypes = res, args
         self._struct, self._arrays = model_struct()(), []
         fields = model_fields(nm, scan, max_substep)
@@ -178,6 +178,12 @@ class NativeStepper:
             raise WheelsetError([f"the realisation of the viscoelastic shaft failed at s0 = "
                                  f"{s0:g}, v = {v:g} m/s, A = {A:g}"], "doStep")
         self.point = point
+
+    def forget(self) -> None:
+        """Drop the held-input step map (at a saved, restored or reset state), so that the
+        steps after a restored state take the path they took after it was saved: the run
+        repeats bit for bit."""
+        self._lib.wsn_stepper_forget(self._work)
 
     def step(self, x: np.ndarray, u: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
         """(state, outputs) after a step h [s] from x with the inputs u held (library

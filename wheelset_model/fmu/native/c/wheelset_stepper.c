@@ -37,9 +37,6 @@ void wsn_work_delete(wsn_work *w)
     }
 }
 
-const double *wsn_work_state(const wsn_work *w) { return w->t3; }
-double wsn_work_max_real(const wsn_work *w) { return w->max_real; }
-int wsn_work_stable(const wsn_work *w) { return w->stable; }
 
 /* n x n (column-major) times x into out: column by column, so the updates vectorise */
 static void matvec(const double *a, const double *x, double *restrict out, size_t n)
@@ -78,4 +75,13 @@ int wsn_stepper_poles(const wsn_model *md, wsn_work *w, double *max_real)
         return -1;
     *max_real = w->max_real;
     return w->stable;
+}
+
+/* Forget the held-input step map (formed over the steps after the inputs stop changing): the
+ * steps after a saved or a restored state then take the same path, so a restored state repeats
+ * the run bit for bit (the step map's products round differently from the solves). */
+void wsn_stepper_forget(wsn_work *w)
+{
+    w->cache_h = 0.0;
+    w->cache_cols = 0;
 }
