@@ -196,8 +196,8 @@ def fmu_dostep(quick):
 
 def _agreement(fmu, tmp, case, h, steps):
     """fast against exact over one run of the case: the largest difference of each output
-    relative to its peak (``max_pole_real``: absolute, in 1/s), ``stable`` compared at
-    every step."""
+    relative to its peak (the four displacements sharing one scale; ``max_pole_real``:
+    absolute, in 1/s), ``stable`` compared at every step."""
     import numpy as np
 
     out = {}
@@ -208,8 +208,9 @@ def _agreement(fmu, tmp, case, h, steps):
         out[method] = inst.record(inputs, steps, h)
         inst.close()
     (yf, sf), (ye, se) = out["fast"], out["exact"]
-    rel = np.abs(yf[:, :-1] - ye[:, :-1]).max(axis=0) / np.maximum(
-        np.abs(ye[:, :-1]).max(axis=0), 1e-300)
+    peak = np.abs(ye[:, :-1]).max(axis=0)
+    peak[5:9] = peak[5:9].max()  # the displacements share one scale (tests, docs/fmu.md)
+    rel = np.abs(yf[:, :-1] - ye[:, :-1]).max(axis=0) / np.maximum(peak, 1e-300)
     pole = np.abs(yf[:, -1] - ye[:, -1]).max()
     print(f"fast vs exact, h = {h * 1e3:g} ms, {case:<34} {steps} steps: largest output "
           f"difference {rel.max():.1e} of its peak, max_pole_real {pole:.1e} 1/s (peak "
