@@ -19,7 +19,10 @@ from wheelset_model.rail.adhesion import adhesion_coefficient  # noqa: E402
 
 from test_fmu_runs import Fmu  # noqa: E402
 
-INPUT_VALUES = {"s0": (0.009, 0.0095), "v": (11.0, 11.5), "A": (0.0, 0.02),
+#: s0 past the adhesion peak (0.01378 at 40 km/h): there the slip pole is the rightmost and
+#: max_pole_real depends on s0 and v; below it the free rotation's zero pole is, which the C
+#: core behind fast linear steps counts as exactly 0 (docs/fmu.md), unchanged by s0.
+INPUT_VALUES = {"s0": (0.0142, 0.0145), "v": (11.0, 11.5), "A": (0.0, 0.02),
                 "torque_excitation": (500.0, 700.0), "vertical_force_left": (800.0, 900.0),
                 "vertical_force_right": (0.0, -800.0)}
 
@@ -82,9 +85,18 @@ def test_declared_dependencies_are_exact(wheelset_fmu, tmp_path, preset, contact
         moved = fmu.get(*[o for o in outputs if o != "stable"])
         fmu.set(name, v0)
         assert np.array_equal(fmu.get(*[o for o in outputs if o != "stable"]), base)
-        for o, b, m in zip([o for o in outputs if o != "stable"], base, moved):
+        reals = [o for o in outputs if o != "stable"]
+        disp = max(abs(b) for o, b in zip(reals, base) if o.startswith("wheel_") and
+                   o != "wheel_twist")  # the four displacements share one scale (docs/fmu.md)
+        for o, b, m in zip(reals, base, moved):
             listed = name in declared[o]
-            assert (b != m) == listed, (o, name, b, m)  # unchanged exactly when not listed
+            scale = max(abs(b), abs(m), disp if o.startswith("wheel_") and o != "wheel_twist"
+                        else 0.0)
+            # unchanged when not listed, up to the round-off of another numerical path (fast
+            # linear steps run in the C core, A > 0 on the exact path: an output row that does
+            # not depend on A is then computed by other code)
+            changed = abs(m - b) > 8 * np.finfo(float).eps * scale
+            assert changed == listed, (o, name, b, m)
 
 
 def _state_bytes(fmu) -> bytes:

@@ -130,7 +130,8 @@ class NativeStepper:
                 ("wsn_prepare", ctypes.c_int, [vp, vp, d, d, d, d, ctypes.c_int]),
                 ("wsn_stepper_advance", ctypes.c_int, [vp, vp, vp, vp, vp, vp, d, vp, vp]),
                 ("wsn_stepper_poles", ctypes.c_int, [vp, vp, vp]),
-                ("wsn_outputs", None, [vp, vp, vp, vp]), ("wsn_stepper_forget", None, [vp])):
+                ("wsn_stepper_outputs", None, [vp, vp, vp, vp, vp, vp]),
+                ("wsn_stepper_forget", None, [vp])):
             getattr(lib, name).restype, getattr(lib, name).argtypes = res, args
         self._struct, self._arrays = model_struct()(), []
         fields = model_fields(nm, scan, max_substep)
@@ -201,8 +202,9 @@ class NativeStepper:
 
     def outputs(self, x: np.ndarray) -> np.ndarray:
         """The outputs (``OUTPUTS``, SI) at state x (library coordinates), without stepping."""
-        xn = self.T @ x
-        self._lib.wsn_outputs(self._md, self._work, xn.ctypes.data, self._addr[2])
+        self._x[:] = x
+        xn, _, ya, _, T, _, xa = self._addr
+        self._lib.wsn_stepper_outputs(self._md, self._work, T, xa, ya, xn)
         return self._y.copy()
 
     def poles(self) -> tuple[float, bool]:

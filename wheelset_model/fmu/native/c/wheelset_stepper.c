@@ -51,6 +51,9 @@ static void matvec(const double *a, const double *x, double *restrict out, size_
     }
 }
 
+void wsn_stepper_outputs(const wsn_model *md, const wsn_work *w, const double *T, const double *x,
+                         double *y, double *xn);
+
 /* One step of the Python FMU: x (the library's coordinates, x_native = T x, T and Ti column-
  * major) advanced in place
  * over h with u held, and the outputs y at the new state; xn: 2m of scratch.  The core's codes
@@ -63,9 +66,19 @@ int wsn_stepper_advance(const wsn_model *md, wsn_work *w, const double *T, const
     int rc = wsn_step(md, w, xn, u, h);
     if (rc != 0)
         return rc;
-    wsn_outputs(md, w, w->t3, y);
     matvec(Ti, w->t3, x, n);
+    wsn_stepper_outputs(md, w, T, x, y, xn);
     return 0;
+}
+
+/* The outputs y at the library-coordinate state x (xn: scratch): the one function of x both
+ * after a step and at a point not stepped yet, so that an output whose rows do not depend on
+ * the operating point keeps its bits when the point changes. */
+void wsn_stepper_outputs(const wsn_model *md, const wsn_work *w, const double *T, const double *x,
+                         double *y, double *xn)
+{
+    matvec(T, x, xn, 2 * (size_t)md->m);
+    wsn_outputs(md, w, xn, y);
 }
 
 /* max_pole_real into *max_real and stable (0 or 1) returned; -1 when the iteration fails. */
