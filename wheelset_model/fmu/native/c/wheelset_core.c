@@ -216,7 +216,24 @@ WSN_CLONES static int invert(double *a, int *piv, size_t m, double *col)
         memset(ck, 0, m * sizeof(double));
         ck[k] = 1.0; /* column k of the identity, eliminated with the rest below */
         const double *restrict cl = col;
-        for (size_t j = 0; j < m; j++) {
+        size_t j = 0;
+        for (; j + 4 <= m; j += 4) { /* four columns per pass: the multipliers loaded once */
+            double *restrict c0 = a + j * m, *restrict c1 = c0 + m, *restrict c2 = c1 + m,
+                   *restrict c3 = c2 + m;
+            double r0 = c0[k] * inv, r1 = c1[k] * inv, r2 = c2[k] * inv, r3 = c3[k] * inv;
+            c0[k] = r0;
+            c1[k] = r1;
+            c2[k] = r2;
+            c3[k] = r3;
+            for (size_t i = 0; i < m; i++) {
+                double ci = cl[i];
+                c0[i] -= ci * r0;
+                c1[i] -= ci * r1;
+                c2[i] -= ci * r2;
+                c3[i] -= ci * r3;
+            }
+        }
+        for (; j < m; j++) {
             double *restrict cj = a + j * m;
             double r = cj[k] * inv;
             cj[k] = r;

@@ -109,6 +109,35 @@ void wsn_candidate_products(const wsn_model *md, wsn_work *w, wsn_pole *c)
 
 /* Rayleigh functional of Q~ at the current point (root of a l^2 + b l + c nearest the last
  * value) and the residual bound kappa |Q~(rho) v| / |v|. */
+/* |Q~(rho) v|^2 from the piece products (real arithmetic on the complex numbers' parts: the
+ * same operations as complex products without their NaN handling, which the compiler cannot
+ * vectorise, on the path of every step). */
+static double residual_norm2(size_t m, cplx rho2, cplx f1, cplx f2, const cplx *rt,
+                             const double *tk, const cplx *v, const cplx *Pv, const double *Bz,
+                             const double *z0)
+{
+    const double *vv = (const double *)v, *pv = (const double *)Pv;
+    double ar = creal(rho2), ai = cimag(rho2), br = creal(f1), bi = cimag(f1), cr = creal(f2),
+           ci = cimag(f2), res = 0.0;
+    for (size_t i = 0; i < m; i++) {
+        double vr = vv[2 * i], vi = vv[2 * i + 1];
+        double re = (ar * vr - ai * vi) + br * Bz[i] + cr * z0[i];
+        double im = (ar * vi + ai * vr) + bi * Bz[i] + ci * z0[i];
+        for (int j = 0; j < NB; j++) {
+            const double *p = pv + 2 * ((size_t)j * m + i);
+            re += creal(rt[j]) * p[0] - cimag(rt[j]) * p[1];
+            im += creal(rt[j]) * p[1] + cimag(rt[j]) * p[0];
+        }
+        for (int j = 0; j < NK; j++) {
+            const double *p = pv + 2 * ((size_t)(NB + j) * m + i);
+            re += tk[j] * p[0];
+            im += tk[j] * p[1];
+        }
+        res += re * re + im * im;
+    }
+    return res;
+}
+
 void wsn_candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
 {
     size_t m = (size_t)md->m;
@@ -125,18 +154,10 @@ void wsn_candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
     cplx disc = csqrt(b * b - 4.0 * a * q);
     cplx r1 = (-b + disc) / (2.0 * a), r2 = (-b - disc) / (2.0 * a);
     cplx rho = cabs(r1 - c->lam) <= cabs(r2 - c->lam) ? r1 : r2;
-    double res = 0.0;
-    cplx f1 = (1.0 - rho) * c->zv, f2 = rho * (1.0 - rho) * c->zv, rt[NB];
+    cplx f1 = (1.0 - rho) * c->zv, f2 = rho * (1.0 - rho) * c->zv, rho2 = rho * rho, rt[NB];
     for (int j = 0; j < NB; j++)
         rt[j] = rho * tb[j];
-    for (size_t i = 0; i < m; i++) {
-        cplx r = rho * rho * c->v[i] + f1 * w->Bz[i] + f2 * md->z0[i];
-        for (int j = 0; j < NB; j++)
-            r += rt[j] * c->Pv[(size_t)j * m + i];
-        for (int j = 0; j < NK; j++)
-            r += tk[j] * c->Pv[(size_t)(NB + j) * m + i];
-        res += creal(r) * creal(r) + cimag(r) * cimag(r);
-    }
+    double res = residual_norm2(m, rho2, f1, f2, rt, tk, c->v, c->Pv, w->Bz, md->z0);
     cplx d = 2.0 * rho * a + b; /* w^H Q~'(rho) v */
     c->lam = rho;
     c->err = md->pole_safety * c->wnorm * sqrt(res) / (cabs(d) > 0 ? cabs(d) : 1e-300);

@@ -91,16 +91,15 @@ WSN_CLONES static int factor(const wsn_model *md, wsn_work *w, cplx l)
 int wsn_q_factor(const wsn_model *md, wsn_work *w, cplx l) { return factor(md, w, l); }
 int wsn_pq_factor(const wsn_model *md, wsn_work *w) { return pq_lu(w, (size_t)md->m); }
 
-static cplx q_at(const wsn_work *w, size_t m, size_t i, size_t j)
-{
-    return w->pq[j * m + i] + I * w->pq[m * m + j * m + i];
-}
-
-/* b <- Q^{-1} b (trans = 0) or Q^{-H} b (trans = 1) with the factors of q_factor */
+/* b <- Q^{-1} b (trans = 0) or Q^{-H} b (trans = 1) with the factors of q_factor (real and
+ * imaginary parts apart: w->pq holds the real parts, then the imaginary ones; b is complex, as
+ * an array of (re, im) pairs). */
 void wsn_q_solve(const wsn_model *md, const wsn_work *w, cplx *b, int trans)
 {
     size_t m = (size_t)md->m;
     const int *piv = w->pq_piv;
+    const double *ar = w->pq, *ai = w->pq + m * m;
+    double *x = (double *)b;
     if (!trans) {
         for (size_t k = 0; k < m; k++) {
             size_t p = (size_t)piv[k];
@@ -108,28 +107,49 @@ void wsn_q_solve(const wsn_model *md, const wsn_work *w, cplx *b, int trans)
             b[k] = b[p];
             b[p] = t;
         }
-        for (size_t j = 0; j < m; j++)
-            for (size_t i = j + 1; i < m; i++)
-                b[i] -= q_at(w, m, i, j) * b[j];
-        for (size_t j = m; j-- > 0;) {
-            b[j] /= q_at(w, m, j, j);
-            for (size_t i = 0; i < j; i++)
-                b[i] -= q_at(w, m, i, j) * b[j];
+        for (size_t j = 0; j < m; j++) { /* L (unit diagonal), column by column */
+            const double *lr = ar + j * m, *li = ai + j * m;
+            double xr = x[2 * j], xi = x[2 * j + 1];
+            for (size_t i = j + 1; i < m; i++) {
+                x[2 * i] -= lr[i] * xr - li[i] * xi;
+                x[2 * i + 1] -= lr[i] * xi + li[i] * xr;
+            }
+        }
+        for (size_t j = m; j-- > 0;) { /* U */
+            const double *ur = ar + j * m, *ui = ai + j * m;
+            double dr = ur[j], di = ui[j], d = dr * dr + di * di;
+            double xr = (x[2 * j] * dr + x[2 * j + 1] * di) / d;
+            double xi = (x[2 * j + 1] * dr - x[2 * j] * di) / d;
+            x[2 * j] = xr;
+            x[2 * j + 1] = xi;
+            for (size_t i = 0; i < j; i++) {
+                x[2 * i] -= ur[i] * xr - ui[i] * xi;
+                x[2 * i + 1] -= ur[i] * xi + ui[i] * xr;
+            }
         }
         return;
     }
     /* Q^H = U^H L^H P: solve U^H y = b, L^H z = y, then undo the row exchanges */
     for (size_t i = 0; i < m; i++) {
-        cplx s = b[i];
-        for (size_t k = 0; k < i; k++)
-            s -= conj(q_at(w, m, k, i)) * b[k];
-        b[i] = s / conj(q_at(w, m, i, i));
+        const double *ur = ar + i * m, *ui = ai + i * m; /* column i of U: U(k, i), k <= i */
+        double sr = x[2 * i], si = x[2 * i + 1];
+        for (size_t k = 0; k < i; k++) { /* s -= conj(U(k, i)) y_k */
+            sr -= ur[k] * x[2 * k] + ui[k] * x[2 * k + 1];
+            si -= ur[k] * x[2 * k + 1] - ui[k] * x[2 * k];
+        }
+        double dr = ur[i], di = -ui[i], d = dr * dr + di * di; /* conj(U(i, i)) */
+        x[2 * i] = (sr * dr + si * di) / d;
+        x[2 * i + 1] = (si * dr - sr * di) / d;
     }
     for (size_t i = m; i-- > 0;) {
-        cplx s = b[i];
-        for (size_t k = i + 1; k < m; k++)
-            s -= conj(q_at(w, m, k, i)) * b[k];
-        b[i] = s;
+        const double *lr = ar + i * m, *li = ai + i * m; /* column i of L: L(k, i), k > i */
+        double sr = x[2 * i], si = x[2 * i + 1];
+        for (size_t k = i + 1; k < m; k++) { /* s -= conj(L(k, i)) z_k */
+            sr -= lr[k] * x[2 * k] + li[k] * x[2 * k + 1];
+            si -= lr[k] * x[2 * k + 1] - li[k] * x[2 * k];
+        }
+        x[2 * i] = sr;
+        x[2 * i + 1] = si;
     }
     for (size_t k = m; k-- > 0;) {
         size_t p = (size_t)piv[k];
