@@ -30,6 +30,8 @@ def test_json_contract_on_a_small_grid(capsys):
     assert [b["speed_kmh"] for b in bands] == [[10.0, 10.0], [40.0, 40.0]]
     assert bands[0]["switch_speeds_kmh"] == [None, 25.0] and bands[1]["K_speed"] > 0
     assert bands[0]["K_speed"] == out["controller"]["K_speed"]
+    # the design's time and the machine's unit, measured in the same process (issue contract)
+    assert 0 < out["eigh_seconds"] < out["seconds"] < 600
 
 
 @pytest.mark.parametrize("argv, field", [

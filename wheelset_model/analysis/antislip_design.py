@@ -340,6 +340,27 @@ def _design_band(active, band, model, req, design_points, rounds, max_evaluation
     return controller, n_round
 
 
+def reference_eigh_seconds(repeat: int = 20) -> float:
+    """Median time [s] of one bare ``scipy.linalg.eigh`` of the default 210-DOF model (its 12
+    lowest modes, as ``benchmarks/run.py --only modal_solve`` times it): the unit in which the
+    design's time is read on any machine (``docs/control.md``)."""
+    import time
+
+    import scipy.linalg as sla
+
+    from wheelset_model.axle.assembly import assemble
+    from wheelset_model.axle.modelfile import default_model
+
+    S = assemble(default_model())
+    K, M = S.stiffness(), S.M
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        sla.eigh(K, M, subset_by_index=[0, 11])
+        times.append(time.perf_counter() - t)
+    return float(np.median(times))
+
+
 def default_grid(s0_range=(0.001, 0.03), speed_range_kmh=(10.0, 200.0), n_slip: int = 12,
                  n_speed: int = 12):
     """``(slips [1], speeds [m/s])`` evenly spaced over the ranges (speeds given in km/h)."""

@@ -19,7 +19,11 @@ def _pair(vals, name, lo=None):
 
 
 def cmd_design_antislip(args) -> int:
-    from wheelset_model.analysis.antislip_design import default_grid, design_antislip, fmu_linear_model
+    import json
+    import time
+
+    from wheelset_model.analysis.antislip_design import (default_grid, design_antislip,
+                                                         fmu_linear_model, reference_eigh_seconds)
 
     problems = _pair(args.s0_range, "--s0-range")
     if not problems and not max(abs(x) for x in args.s0_range) < 1:
@@ -34,15 +38,22 @@ def cmd_design_antislip(args) -> int:
     if problems:
         raise WheelsetError(problems, "invalid design grid")
     slips, speeds = default_grid(tuple(args.s0_range), tuple(args.speed_range_kmh), *args.grid)
+    eigh = reference_eigh_seconds()  # measured here, just before: the machine's unit of time
+    start = time.perf_counter()
     model = fmu_linear_model(args.model, args.preset)
     design = design_antislip(model, slips, speeds, bands=args.speed_bands)
+    seconds = time.perf_counter() - start
     if args.json:
-        print(design.to_json(points=args.points))
+        out = json.loads(design.to_json(points=args.points))
+        out.update(seconds=seconds, eigh_seconds=eigh)
+        print(json.dumps(out, indent=2))
     else:
         print(f"Anti-slip controller for preset '{args.preset}', s0 = {slips[0]:g} … "
               f"{slips[-1]:g}, v = {args.speed_range_kmh[0]:g} … {args.speed_range_kmh[1]:g} "
               f"km/h ({len(slips)} × {len(speeds)} points)")
         print(design.table())
+        print(f"design time {seconds:.1f} s = {seconds / eigh:.0f} × one bare eigh of the "
+              f"default 210-DOF model ({eigh * 1e3:.2f} ms here)")
     return 0 if design.meets_requirements else 1
 
 
