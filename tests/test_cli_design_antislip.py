@@ -40,8 +40,21 @@ def test_json_contract_on_a_small_grid(capsys):
     (["--speed-range-kmh", "0.5", "40"], "--speed-range-kmh"),
     (["--grid", "1", "5"], "--grid"),
     (["--speed-bands", "0"], "--speed-bands"),
+    (["--workers", "0"], "--workers"),
 ])
 def test_bad_input_exits_2_naming_the_field(capsys, argv, field):
     rc = main(["design-antislip", *argv])
     err = capsys.readouterr().err
     assert rc == 2 and field in err and "Traceback" not in err
+
+
+def test_the_design_is_the_same_whatever_the_number_of_workers(capsys):
+    argv = ["design-antislip", "--s0-range", "0.014", "0.03", "--speed-range-kmh", "10", "40",
+            "--grid", "2", "2", "--json", "--points"]
+    runs = []
+    for workers in ("1", "2"):
+        main(argv + ["--workers", workers])
+        out = json.loads(capsys.readouterr().out)
+        out.pop("seconds"), out.pop("eigh_seconds")
+        runs.append(out)
+    assert runs[0] == runs[1]

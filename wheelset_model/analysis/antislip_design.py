@@ -290,7 +290,7 @@ def _simplex(x, step: float = 0.15):
 def design_antislip(model, slips, speeds, drive: DriveParameters = DriveParameters(),
                     req: Requirements = Requirements(), design_points: int = 14,
                     rounds: int = 3, max_evaluations: int = 300,
-                    bands: int = 3) -> AntiSlipDesign:
+                    bands: int = 3, workers: int = 1, progress=None) -> AntiSlipDesign:
     """Design the controller for the grid ``slips`` [1] × ``speeds`` [m/s] of ``model``
     (a :class:`~wheelset_model.rail.linear_model.LinearWheelsetModel`) and check it there.
 
@@ -304,22 +304,39 @@ def design_antislip(model, slips, speeds, drive: DriveParameters = DriveParamete
         Objective evaluations per restart of the direct search.
     bands : int
         Speed bands of the schedule (:func:`speed_bands`), each designed on its grid points.
+    workers : int
+        Local processes the bands are designed in (1: here); every band's design is the same
+        whatever the number (each is deterministic and independent of the others).
+    progress : callable, optional
+        Called with 1 as each band is done.
     """
     drive.check()
     points = grid_points(model, slips, speeds, drive)
     act = choose_activation(points, model.params.adhesion, req)
     sched = speed_bands(speeds, bands)
-    controllers, n_round = [], 0
+    from wheelset_model.executors import make_executor
+
+    jobs = []
     for k in range(len(sched.bands)):
         band = [p for p in points if int(np.searchsorted(sched.edges, p.speed)) == k]
         active = [p for p in band if act.active(p.slip, p.speed)]
-        c, n = _design_band(active, band, model, req, design_points, rounds, max_evaluations)
-        controllers.append(c)
-        n_round = max(n_round, n)
+        jobs.append((active, band, model, req, design_points, rounds, max_evaluations))
+    controllers, n_round = [], 0
+    with make_executor(min(workers, len(jobs))) as ex:
+        for c, n in ex.map(_band_job, jobs):
+            controllers.append(c)
+            n_round = max(n_round, n)
+            if progress is not None:
+                progress(1)
     sched = replace(sched, controllers=tuple(controllers))
     results = tuple(p.check(sched.at(p.speed) if act.active(p.slip, p.speed) else None)
                     for p in points)
     return AntiSlipDesign(sched, act, drive, req, results, n_round)
+
+
+def _band_job(args):
+    """:func:`_design_band` of one band's arguments (a top-level function: processes run it)."""
+    return _design_band(*args)
 
 
 def _design_band(active, band, model, req, design_points, rounds, max_evaluations):
@@ -338,27 +355,6 @@ def _design_band(active, band, model, req, design_points, rounds, max_evaluation
                 break
             chosen += failing[:4]
     return controller, n_round
-
-
-def reference_eigh_seconds(repeat: int = 20) -> float:
-    """Median time [s] of one bare ``scipy.linalg.eigh`` of the default 210-DOF model (its 12
-    lowest modes, as ``benchmarks/run.py --only modal_solve`` times it): the unit in which the
-    design's time is read on any machine (``docs/control.md``)."""
-    import time
-
-    import scipy.linalg as sla
-
-    from wheelset_model.axle.assembly import assemble
-    from wheelset_model.axle.modelfile import default_model
-
-    S = assemble(default_model())
-    K, M = S.stiffness(), S.M
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        sla.eigh(K, M, subset_by_index=[0, 11])
-        times.append(time.perf_counter() - t)
-    return float(np.median(times))
 
 
 def default_grid(s0_range=(0.001, 0.03), speed_range_kmh=(10.0, 200.0), n_slip: int = 12,

@@ -169,4 +169,24 @@ def solve_modes(matrices: SystemMatrices, count: int | None = None) -> ModalResu
     return ModalResult(tuple(modes), matrices.mesh.x.copy())
 
 
-__all__ = ["DOF_NAMES", "ModalResult", "Mode", "classify", "energy_fractions", "solve_modes"]
+__all__ = ["DOF_NAMES", "ModalResult", "Mode", "classify", "energy_fractions", "reference_eigh_seconds",
+           "solve_modes"]
+
+
+def reference_eigh_seconds(repeat: int = 20) -> float:
+    """Median time [s] of one bare ``scipy.linalg.eigh`` of the default 210-DOF model (its 12
+    lowest modes, as ``benchmarks/run.py --only modal_solve`` times it): the unit in which the
+    design's time is read on any machine (``docs/control.md``)."""
+    import time
+
+    from wheelset_model.axle.assembly import assemble
+    from wheelset_model.axle.modelfile import default_model
+
+    S = assemble(default_model())
+    K, M = S.stiffness(), S.M
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        sla.eigh(K, M, subset_by_index=[0, 11])
+        times.append(time.perf_counter() - t)
+    return float(np.median(times))

@@ -22,8 +22,8 @@ def cmd_design_antislip(args) -> int:
     import json
     import time
 
-    from wheelset_model.analysis.antislip_design import (default_grid, design_antislip,
-                                                         fmu_linear_model, reference_eigh_seconds)
+    from wheelset_model.analysis.antislip_design import default_grid, design_antislip, fmu_linear_model
+    from wheelset_model.axle.modal import reference_eigh_seconds
 
     problems = _pair(args.s0_range, "--s0-range")
     if not problems and not max(abs(x) for x in args.s0_range) < 1:
@@ -35,13 +35,22 @@ def cmd_design_antislip(args) -> int:
     problems += [f"--grid = {n!r}: each count must be an integer >= 2" for n in args.grid if n < 2]
     if args.speed_bands < 1:
         problems.append(f"--speed-bands = {args.speed_bands!r}: must be an integer >= 1")
+    if args.workers is not None and args.workers < 1:
+        problems.append(f"--workers = {args.workers!r}: must be an integer >= 1")
     if problems:
         raise WheelsetError(problems, "invalid design grid")
     slips, speeds = default_grid(tuple(args.s0_range), tuple(args.speed_range_kmh), *args.grid)
     eigh = reference_eigh_seconds()  # measured here, just before: the machine's unit of time
     start = time.perf_counter()
     model = fmu_linear_model(args.model, args.preset)
-    design = design_antislip(model, slips, speeds, bands=args.speed_bands)
+    import os
+
+    from wheelset_model.cli.common import progress
+
+    workers = args.workers or os.cpu_count() or 1
+    with progress(args, args.speed_bands, "anti-slip design, speed bands") as bar:
+        design = design_antislip(model, slips, speeds, bands=args.speed_bands, workers=workers,
+                                 progress=bar)
     seconds = time.perf_counter() - start
     if args.json:
         out = json.loads(design.to_json(points=args.points))
@@ -74,5 +83,8 @@ def register(sub, common) -> dict:
                    help="speed bands of the gain schedule, each designed on its grid speeds "
                         "(default 3; at most one band per grid speed)")
     p.add_argument("--points", action="store_true", help="with --json: every grid point's check")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="local processes the speed bands are designed in (default: every core); "
+                        "the result is the same whatever N")
     p.set_defaults(func=cmd_design_antislip)
     return {}
