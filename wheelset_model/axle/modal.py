@@ -169,8 +169,8 @@ def solve_modes(matrices: SystemMatrices, count: int | None = None) -> ModalResu
     return ModalResult(tuple(modes), matrices.mesh.x.copy())
 
 
-__all__ = ["DOF_NAMES", "ModalResult", "Mode", "classify", "energy_fractions", "reference_eigh_seconds",
-           "solve_modes"]
+__all__ = ["DOF_NAMES", "ModalResult", "Mode", "classify", "energy_fractions",
+           "reference_eigh_seconds", "solve_modes"]
 
 
 def reference_eigh_seconds(repeat: int = 20) -> float:
