@@ -20,15 +20,9 @@ from wheelset_model.fmu.native import stepper as native_stepper
 from wheelset_model.rail.linear_model import OUTPUTS
 from wheelset_model.units import kmh_to_ms
 
+from test_native_agreement import ramp  # noqa: E402  s0 0.005 -> 0.007, v at 1 m/s², forces
+
 V40 = kmh_to_ms(40)
-
-
-def ramp(t, T):
-    """The issue's run: s0 0.005 -> 0.007 over the run, v at 1 m/s², torque and vertical forces."""
-    return {"s0": 0.005 + 0.002 * t / T, "v": V40 + t,
-            "torque_excitation": 500 * math.sin(2 * math.pi * 15 * t),
-            "vertical_force_left": 2000 * math.sin(2 * math.pi * 60 * t),
-            "vertical_force_right": -800 * math.sin(2 * math.pi * 23 * t)}
 
 
 def across_peak(t, T):

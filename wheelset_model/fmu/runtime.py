@@ -123,6 +123,7 @@ class CoSimulation:
             raise WheelsetError([f"contact_model = {contact_model!r}: must be 'linear' or "
                                  "'nonlinear'"], "contact model")
         self._stepper = None  # the C core (fmu.native.stepper), or a factory of it, or None
+        self._poles_view = None  # the stepper's poles at its current point (_native_poles)
         self._op_cache: OrderedDict = OrderedDict()
         self._last = None  # (key, discretised model) of the last step
         self._y = None  # ((s0, v, A), discretised model, y) after the last step
@@ -196,7 +197,7 @@ class CoSimulation:
     def _native_poles(self, stp):
         """The poles view of the stepper's point, kept while the point stays (constant inputs
         then read them once)."""
-        view = getattr(self, "_poles_view", None)
+        view = self._poles_view
         if view is None or view._point != stp.point:
             view = self._poles_view = _NativePoles(stp)
         return view

@@ -253,8 +253,12 @@ WSN_CLONES static int invert(double *a, int *piv, size_t m, double *col)
     return 0;
 }
 
-/* (the clones' dispatcher stays inside the library: hidden like every non-FMI symbol) */
+/* (the clones' dispatchers stay inside the library: hidden like every non-FMI symbol) */
 int wsn_invert(double *a, int *piv, size_t m, double *col) { return invert(a, piv, m, col); }
+void wsn_colsum(const double *cols, const double *x, size_t ncols, double *y, size_t m)
+{
+    colsum(cols, x, ncols, y, m);
+}
 
 /* ---- the time step -------------------------------------------------------------------------------
  * x = [q'; q] advances over h with u held by N equal substeps of the L-stable rational
@@ -286,25 +290,23 @@ static void solve_stage(const wsn_model *md, wsn_work *w, double *r, const doubl
 
 int wsn_factorise(const wsn_model *md, wsn_work *w, double hs)
 {
-    size_t m = (size_t)md->m;
-    double c = md->gamma * hs;
-    const double *B = w->BKs, *K = w->BKs + m * m;
-    if (w->visc > 0.0) {
-        size_t n = 2 * m;
-        for (size_t i = 0; i < n * n; i++)
-            w->Gi[i] = -c * w->Ag[i];
-        for (size_t i = 0; i < n; i++)
-            w->Gi[i * n + i] += 1.0;
-        if (invert(w->Gi, w->gpiv, n, w->t5) != 0)
-            return -1;
-        w->h_lu = hs;
-        return 0;
+    size_t m = (size_t)md->m, k = m;
+    double c = md->gamma * hs, *a = w->S;
+    int *piv = w->piv;
+    if (w->visc > 0.0) { /* the general system: I - c Ag (2m x 2m) */
+        k = 2 * m;
+        a = w->Gi;
+        piv = w->gpiv;
+        for (size_t i = 0; i < k * k; i++)
+            a[i] = -c * w->Ag[i];
+    } else { /* the second-order form: I + c B + c^2 K (m x m) */
+        const double *B = w->BKs, *K = w->BKs + m * m;
+        for (size_t i = 0; i < m * m; i++)
+            a[i] = c * B[i] + c * c * K[i];
     }
-    for (size_t i = 0; i < m * m; i++)
-        w->S[i] = c * B[i] + c * c * K[i];
-    for (size_t i = 0; i < m; i++)
-        w->S[i * m + i] += 1.0;
-    if (invert(w->S, w->piv, m, w->t5) != 0)
+    for (size_t i = 0; i < k; i++)
+        a[i * k + i] += 1.0;
+    if (invert(a, piv, k, w->t5) != 0)
         return -1;
     w->h_lu = hs;
     return 0;

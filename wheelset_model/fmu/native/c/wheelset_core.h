@@ -142,6 +142,8 @@ int wsn_eigenvalues(double *a, int n, double *wr, double *wi);
 /* wheelset_core.c internals shared with wheelset_contact.c */
 int wsn_factorise(const wsn_model *md, wsn_work *w, double hs);
 int wsn_invert(double *a, int *piv, size_t m, double *col);
+/* y = sum_j cols[:, j] x[j] (column-major, m rows, ncols columns) */
+void wsn_colsum(const double *cols, const double *x, size_t ncols, double *y, size_t m);
 void wsn_substep(const wsn_model *md, wsn_work *w, double *y, const double *fu, double hs,
                  int ramp);
 /* wheelset_poles.c / wheelset_qep.c internals */

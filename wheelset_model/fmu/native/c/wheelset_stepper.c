@@ -38,19 +38,6 @@ void wsn_work_delete(wsn_work *w)
 }
 
 
-/* n x n (column-major) times x into out: column by column, so the updates vectorise */
-static void matvec(const double *a, const double *x, double *restrict out, size_t n)
-{
-    for (size_t i = 0; i < n; i++)
-        out[i] = 0.0;
-    for (size_t j = 0; j < n; j++) {
-        const double *restrict c = a + j * n;
-        double xj = x[j];
-        for (size_t i = 0; i < n; i++)
-            out[i] += c[i] * xj;
-    }
-}
-
 void wsn_stepper_outputs(const wsn_model *md, const wsn_work *w, const double *T, const double *x,
                          double *y, double *xn);
 
@@ -62,11 +49,11 @@ int wsn_stepper_advance(const wsn_model *md, wsn_work *w, const double *T, const
                         double *x, const double *u, double h, double *y, double *xn)
 {
     size_t n = 2 * (size_t)md->m;
-    matvec(T, x, xn, n);
+    wsn_colsum(T, x, n, xn, n);
     int rc = wsn_step(md, w, xn, u, h);
     if (rc != 0)
         return rc;
-    matvec(Ti, w->t3, x, n);
+    wsn_colsum(Ti, w->t3, n, x, n);
     wsn_stepper_outputs(md, w, T, x, y, xn);
     return 0;
 }
@@ -77,7 +64,7 @@ int wsn_stepper_advance(const wsn_model *md, wsn_work *w, const double *T, const
 void wsn_stepper_outputs(const wsn_model *md, const wsn_work *w, const double *T, const double *x,
                          double *y, double *xn)
 {
-    matvec(T, x, xn, 2 * (size_t)md->m);
+    wsn_colsum(T, x, 2 * (size_t)md->m, xn, 2 * (size_t)md->m);
     wsn_outputs(md, w, xn, y);
 }
 
