@@ -14,8 +14,8 @@ from wheelset_model.analysis.antislip_design import (design_antislip, fmu_linear
                                                      grid_points, speed_bands)
 from wheelset_model.analysis.drive_loop import (AntiSlipController, DriveParameters,  # noqa: E402
                                                 closed_loop_statespace)
-from wheelset_model.analysis.loop_check import (energy_operators, loop_response, margins,  # noqa: E402
-                                                sampled_margins)
+from wheelset_model.analysis.loop_check import (energy_operators, exact_margins,  # noqa: E402
+                                                loop_response, margins, sampled_margins)
 from wheelset_model.errors import WheelsetError  # noqa: E402
 from wheelset_model.units import kmh_to_ms  # noqa: E402
 
@@ -119,17 +119,20 @@ def test_numpy_loop_equals_control_interconnect(full, point):
 
 def test_margins_agree_and_mark_the_critical_gain(point):
     L = loop_response(point.plant, CTRL, point.omega, point.response)
-    gm, pm = margins(L, point.omega)
+    gm, pm = margins(L, point.omega)  # python-control, on a spline through the samples
     gs, ps = sampled_margins(L, point.omega)
+    ge, pe = exact_margins(lambda w: point.loop_response(CTRL, w), point.omega, L)
     assert 0 < gm < 40 and 0 < pm < 180
     assert gs == pytest.approx(gm, rel=0.01) and ps == pytest.approx(pm, rel=0.01)
+    assert ge == pytest.approx(gm, rel=1e-5) and pe == pytest.approx(pm, rel=1e-5)
+    assert point.check(CTRL).gain_margin_db == ge  # the check's margins are the exact ones
 
     def stable(f):
         lam = np.linalg.eigvals(point.plant.closed_loop(CTRL.scaled(f)))
         return lam.real.max() < 1e-6
 
-    inside = [10 ** (s * 0.97 * gm / 20) for s in (1, -1)]
-    beyond = [10 ** (s * 1.03 * gm / 20) for s in (1, -1)]
+    inside = [10 ** (s * 0.999 * ge / 20) for s in (1, -1)]
+    beyond = [10 ** (s * 1.001 * ge / 20) for s in (1, -1)]
     assert all(stable(f) for f in inside)
     assert not all(stable(f) for f in beyond)  # the margin is where stability ends
 

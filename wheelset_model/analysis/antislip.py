@@ -15,8 +15,10 @@ import numpy as np
 
 from wheelset_model.units import ms_to_kmh
 from wheelset_model.analysis.drive_loop import AntiSlipController, DriveParameters, LoopPlant
-from wheelset_model.analysis.loop_check import (damping_ratio, loop_frequencies, loop_modes, loop_response, margins,
-                         match_bending, sampled_margins)
+from wheelset_model.analysis.loop_check import (damping_ratio, exact_margins, loop_frequencies,
+                                                loop_modes, loop_response, match_bending,
+                                                sampled_margins)
+from wheelset_model.analysis.loop_reduction import reduce_plant
 
 
 #: The design aims this much (relative) above each requirement, so that the check on the
@@ -93,6 +95,37 @@ class PointResult:
                             for n, o, c in self.bending]}
 
 
+def _log_grid() -> np.ndarray:
+    """The frequency grid every point's grid contains (:func:`loop_frequencies` without
+    refinements) [rad/s]."""
+    return loop_frequencies(np.empty(0))
+
+
+class Candidate:
+    """A controller made ready to be scored at many points of one model (one evaluation of
+    the design's search): its matrices' speed-independent part and its tachometer feedback
+    H(jω) on the common log grid, each computed once.
+
+    Parameters
+    ----------
+    controller : AntiSlipController
+    radius : float
+        Rolling radius [m] of the model the points belong to.
+    """
+
+    def __init__(self, controller: AntiSlipController, radius: float):
+        self.controller = controller
+        A, B0, C, D = controller.matrices(0.0, radius)
+        self._matrices = (A, B0, C, D)
+        self._dB = controller.matrices(1.0, radius)[1] - B0  # B is affine in the speed
+        self.log_feedback = controller.speed_feedback(_log_grid())
+
+    def matrices(self, speed: float):
+        """The controller's ``(A, B, C, D)`` at speed [m/s]."""
+        A, B0, C, D = self._matrices
+        return A, B0 + speed * self._dB, C, D
+
+
 class LoopPoint:
     """Plant, open-loop modes and frequency grid at one operating point, built once; checks
     any controller there.
@@ -113,11 +146,25 @@ class LoopPoint:
     def __init__(self, wheelset, slip, speed, model, energy, drive=DriveParameters()):
         self.plant = LoopPlant.from_wheelset(wheelset, slip, speed, model.radius[0], drive)
         self.energy = energy
-        self.residues = self.plant.modal_residues()
+        modal = np.linalg.eig(self.plant.A)
+        self.residues = self.plant.modal_residues(modal)
+        self.reduced = reduce_plant(self.plant, modal=modal)
         self.omega = loop_frequencies(self.residues[0])
         self.response = self.plant.frequency_response(self.omega, self.residues)
+        r, P = self.plant.radius, self.response
+        # the plant from T_e to the tachometer speed Ω_t = (v·Δs + ẇ_L)/r: L = −H·(that)
+        self._tacho = (self.speed * P[:, 0] + 1j * self.omega * P[:, 1]) / r
+        # ω = the common log grid and this point's refinements: H(jω) of both, merged
+        log = _log_grid()
+        on_log = np.isin(self.omega, log)
+        self._refined = self.omega[~on_log]
+        self._merge = np.empty(len(self.omega), int)
+        self._merge[on_log] = np.searchsorted(log, self.omega[on_log])
+        self._merge[~on_log] = len(log) + np.arange(len(self._refined))
         self.open_modes = loop_modes(self.plant.A, self.plant, energy)
         self.open_bending = np.array([m.value for m in self.open_modes if m.kind == "bending"])
+        self._open_bending_abs = np.abs(self.open_bending)
+        self._open_bending_damping = damping_ratio(self.open_bending).tolist()
 
     @property
     def slip(self) -> float:
@@ -127,12 +174,26 @@ class LoopPoint:
     def speed(self) -> float:
         return self.plant.speed
 
+    @property
+    def radius(self) -> float:
+        return self.plant.radius
+
+    def loop_response(self, controller: AntiSlipController, omega=None) -> np.ndarray:
+        """L(jω) = −K(jω)·P(jω) with ``controller`` at ``omega`` [rad/s] (default: the
+        point's frequency grid, whose plant response is kept)."""
+        if omega is None:
+            return loop_response(self.plant, controller, self.omega, self.response)
+        return loop_response(self.plant, controller, omega,
+                             self.plant.frequency_response(omega, self.residues))
+
     def open_loop_damping(self) -> float:
         """Smallest ζ of the open loop's non-bending modes [1]."""
         return min((m.damping for m in self.open_modes if m.kind != "bending"), default=1.0)
 
     def check(self, controller: AntiSlipController | None) -> PointResult:
-        """Full check: mode kinds from eigenvectors, margins with control.stability_margins."""
+        """Full check: mode kinds from eigenvectors, margins at the exact crossings of the
+        loop (:func:`~.loop_check.exact_margins`; ``control.stability_margins`` on the
+        sampled loop agrees, tested)."""
         A = self.plant.closed_loop(controller)
         lam = np.linalg.eigvals(A)
         stable = bool(lam.real.max() <= 1e-9 * max(np.abs(lam).max(), 1.0))
@@ -141,37 +202,44 @@ class LoopPoint:
         worst = min(rest, key=lambda m: m.damping, default=None)
         gm = pm = np.inf
         if controller is not None:
-            gm, pm = margins(loop_response(self.plant, controller, self.omega, self.response),
-                             self.omega)
+            gm, pm = exact_margins(lambda w: self.loop_response(controller, w), self.omega,
+                                   self.loop_response(controller))
         bending = tuple(sorted(((o.name, o.damping, c.damping) for c, o in pairs),
                                key=lambda t: t[0]))
         return PointResult(self.slip, self.speed, controller is not None, stable,
                            worst.damping if worst else 1.0, worst.name if worst else "-",
                            bending, gm, pm)
 
-    def score(self, controller: AntiSlipController, req: Requirements) -> float:
+    def score(self, controller: AntiSlipController | Candidate, req: Requirements) -> float:
         """Fast design score (> 0: every requirement met with :data:`DESIGN_ROOM`): the
         smallest of ζ/ζ_req − 1, gm/gm_req − 1, pm/pm_req − 1 (each requirement raised by the
         room) and (bending change + half its tolerance) / :data:`BENDING_SCALE`.
         Bending poles are recognised by their distance to the open-loop ones (no
-        eigenvectors); a growing real pole counts by its rate (continuous through 0)."""
-        lam = np.linalg.eigvals(self.plant.closed_loop(controller))
-        lam = lam[(lam.imag >= -1e-9) & (np.abs(lam) > 1e-5) & (np.abs(lam) < 2 * np.pi * 400)]
-        zeta = damping_ratio(lam)
+        eigenvectors); a growing real pole counts by its rate (continuous through 0).  The
+        poles are those of the reduced plant (:mod:`~.loop_reduction`), the margins the full
+        plant's."""
+        cand = controller if isinstance(controller, Candidate) else Candidate(
+            controller, self.plant.radius)
+        lam = np.linalg.eigvals(self.reduced.closed_loop(cand.matrices(self.speed)))
+        a = np.abs(lam)
+        keep = (lam.imag >= -1e-9) & (a > 1e-5) & (a < 2 * np.pi * 400)
+        lam, a = lam[keep], a[keep]
+        zeta = -lam.real / np.maximum(a, 1e-300)
         real_up = (np.abs(lam.imag) < 1e-9) & (lam.real > 0)
-        zeta[real_up] = -lam.real[real_up] / np.maximum(np.abs(lam[real_up]), 2 * np.pi * 10)
+        zeta[real_up] = -lam.real[real_up] / np.maximum(a[real_up], 2 * np.pi * 10)
         bend_change = 0.0
         is_bend = np.zeros(len(lam), bool)
-        if len(self.open_bending):
+        if len(self.open_bending) and len(lam):
             d = np.abs(lam[:, None] - self.open_bending[None, :])
-            for j, ob in enumerate(self.open_bending):
-                i = int(np.argmin(d[:, j]))
-                if d[i, j] < 0.1 * abs(ob) and not is_bend[i]:
+            nearest = d.argmin(axis=0)
+            reach = d[nearest, np.arange(len(nearest))] < 0.1 * self._open_bending_abs
+            for j, i in enumerate(nearest.tolist()):
+                if reach[j] and not is_bend[i]:
                     is_bend[i] = True
-                    bend_change = min(bend_change, zeta[i] - damping_ratio(ob))
+                    bend_change = min(bend_change, zeta[i] - self._open_bending_damping[j])
         z_min = zeta[~is_bend].min() if (~is_bend).any() else 1.0
-        gm, pm = sampled_margins(loop_response(self.plant, controller, self.omega,
-                                               self.response), self.omega)
+        H = np.concatenate((cand.log_feedback, cand.controller.speed_feedback(self._refined)))
+        gm, pm = sampled_margins(-H[self._merge] * self._tacho, self.omega)
         room = 1.0 + DESIGN_ROOM
         return float(min(z_min / (room * req.min_damping) - 1,
                          min(gm, 60) / (room * req.gain_margin_db) - 1,

@@ -42,6 +42,7 @@ from wheelset_model.units import kmh_to_ms, ms_to_kmh
 from wheelset_model.analysis.antislip import LoopPoint, PointResult, Requirements
 from wheelset_model.analysis.drive_loop import TWO_PI, AntiSlipController, DriveParameters
 from wheelset_model.analysis.loop_check import energy_operators
+from wheelset_model.analysis.score_pool import ScorePool
 
 #: Bounds of the notch dampings in the search [1].
 _ZETA_BOUNDS = {"notch_zero_damping": (1e-3, 1.0), "notch_pole_damping": (0.06, 1.5),
@@ -261,17 +262,17 @@ def _from_x(x, base: AntiSlipController) -> AntiSlipController:
                               sensor_filter=base.sensor_filter)
 
 
-def tune(points: list[LoopPoint], start: AntiSlipController, req: Requirements,
+def tune(pool, chosen, start: AntiSlipController, req: Requirements,
          max_evaluations: int = 200, restarts: int = 3) -> AntiSlipController:
-    """Nelder–Mead on log-parameters maximising the worst :meth:`LoopPoint.score`;
+    """Nelder–Mead on log-parameters maximising the worst :meth:`LoopPoint.score` over the
+    points ``chosen`` (indices) of ``pool`` (:class:`~.score_pool.ScorePool`);
     ``restarts`` runs of ``max_evaluations`` each, every one from the best point so far with
     a fresh simplex (the worst-case score is not smooth; a fresh simplex escapes the
     creases a collapsed one gets stuck on)."""
     from scipy.optimize import minimize
 
     def cost(x):
-        c = _from_x(x, start)
-        return -min(p.score(c, req) for p in points)
+        return -min(pool.scores(_from_x(x, start), req, chosen))
 
     x = np.log([getattr(start, k) for k in _NAMES])
     for _ in range(restarts):
@@ -305,8 +306,8 @@ def design_antislip(model, slips, speeds, drive: DriveParameters = DriveParamete
     bands : int
         Speed bands of the schedule (:func:`speed_bands`), each designed on its grid points.
     workers : int
-        Local processes the bands are designed in (1: here); every band's design is the same
-        whatever the number (each is deterministic and independent of the others).
+        Local processes that score and check the grid points (1: here,
+        :class:`~.score_pool.ScorePool`); the design is the same whatever the number.
     progress : callable, optional
         Called with 1 as each band is done.
     """
@@ -314,43 +315,37 @@ def design_antislip(model, slips, speeds, drive: DriveParameters = DriveParamete
     points = grid_points(model, slips, speeds, drive)
     act = choose_activation(points, model.params.adhesion, req)
     sched = speed_bands(speeds, bands)
-    from wheelset_model.executors import make_executor
-
-    jobs = []
-    for k in range(len(sched.bands)):
-        band = [p for p in points if int(np.searchsorted(sched.edges, p.speed)) == k]
-        active = [p for p in band if act.active(p.slip, p.speed)]
-        jobs.append((active, band, model, req, design_points, rounds, max_evaluations))
+    band_of = [int(np.searchsorted(sched.edges, p.speed)) for p in points]
     controllers, n_round = [], 0
-    with make_executor(min(workers, len(jobs))) as ex:
-        for c, n in ex.map(_band_job, jobs):
+    with ScorePool(points, workers) as pool:
+        for k in range(len(sched.bands)):
+            band = [i for i, b in enumerate(band_of) if b == k]
+            active = [i for i in band if act.active(points[i].slip, points[i].speed)]
+            c, n = _design_band(pool, active, band, model, req, design_points, rounds,
+                                max_evaluations)
             controllers.append(c)
             n_round = max(n_round, n)
             if progress is not None:
                 progress(1)
-    sched = replace(sched, controllers=tuple(controllers))
-    results = tuple(p.check(sched.at(p.speed) if act.active(p.slip, p.speed) else None)
-                    for p in points)
+        sched = replace(sched, controllers=tuple(controllers))
+        results = tuple(pool.checks(
+            [(i, sched.controllers[b] if act.active(p.slip, p.speed) else None)
+             for i, (p, b) in enumerate(zip(points, band_of))]))
     return AntiSlipDesign(sched, act, drive, req, results, n_round)
 
 
-def _band_job(args):
-    """:func:`_design_band` of one band's arguments (a top-level function: processes run it)."""
-    return _design_band(*args)
-
-
-def _design_band(active, band, model, req, design_points, rounds, max_evaluations):
-    """``(controller, rounds used)`` tuned on the ``active`` points of one speed band (from
-    :func:`initial_controller`; untuned where none is active)."""
-    controller = initial_controller(active or band, model)
+def _design_band(pool, active, band, model, req, design_points, rounds, max_evaluations):
+    """``(controller, rounds used)`` tuned on the ``active`` points (indices into ``pool``)
+    of one speed band (from :func:`initial_controller`; untuned where none is active)."""
+    controller = initial_controller([pool.points[i] for i in (active or band)], model)
     n_round = 0
     if active:
         idx = np.unique(np.linspace(0, len(active) - 1, min(design_points, len(active))).astype(int))
         chosen = [active[i] for i in idx]
         for n_round in range(1, rounds + 1):
-            controller = tune(chosen, controller, req, max_evaluations)
-            scores = [(p.score(controller, req), i) for i, p in enumerate(active)]
-            failing = [active[i] for s, i in sorted(scores) if s < 0 and active[i] not in chosen]
+            controller = tune(pool, chosen, controller, req, max_evaluations)
+            scores = sorted(zip(pool.scores(controller, req, active), active))
+            failing = [i for s, i in scores if s < 0 and i not in chosen]
             if not failing:
                 break
             chosen += failing[:4]

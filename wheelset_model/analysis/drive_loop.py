@@ -207,6 +207,13 @@ class AntiSlipController(Checked):
         transfer functions of the class docstring (closed form; the state-space realisation
         of :meth:`matrices` is tested against it)."""
         s = 1j * np.asarray(omega, float)
+        F = self.speed_feedback(omega) / radius
+        return np.column_stack([F * speed, F * s])
+
+    def speed_feedback(self, omega: np.ndarray) -> np.ndarray:
+        """H(jω) = −G(jω)/(τ_m jω + 1): T_e [N·m] per tachometer speed Ω_t [rad/s] at
+        ``omega`` [rad/s] (:meth:`frequency_response` is H·[v, jω]/r)."""
+        s = 1j * np.asarray(omega, float)
         w, zz, zp = self.notch_frequency, self.notch_zero_damping, self.notch_pole_damping
         notch = (s * s + 2 * zz * w * s + w * w) / (s * s + 2 * zp * w * s + w * w)
         wh, hz, hp = (self.high_notch_frequency, self.high_notch_zero_damping,
@@ -215,8 +222,7 @@ class AntiSlipController(Checked):
         lead = (self.lead_zero * s + 1) / (self.lead_pole * s + 1)
         G = (self.speed_gain / (self.speed_filter * s + 1)
              + self.inertia_gain * s * notch * lead / (self.torsion_filter * s + 1))
-        F = -G / (radius * (self.sensor_filter * s + 1))
-        return np.column_stack([F * speed, F * s])
+        return -G / (self.sensor_filter * s + 1)
 
     def to_dict(self) -> dict:
         """Parameters in SI (the notch frequency also in Hz)."""
@@ -334,10 +340,11 @@ class LoopPlant:
         A[N:, N:] = Ac
         return A
 
-    def modal_residues(self):
+    def modal_residues(self, modal=None):
         """``(λ, R)``: poles [1/s] and residues ``R[k, i]`` of T_e → output i (modal form
-        P_i(s) = Σ_k R[k, i]/(s − λ_k); the plant has no feed-through)."""
-        lam, V = np.linalg.eig(self.A)
+        P_i(s) = Σ_k R[k, i]/(s − λ_k); the plant has no feed-through); ``modal``: ``(λ, V)``
+        of ``A`` when already known."""
+        lam, V = modal if modal is not None else np.linalg.eig(self.A)
         right = np.linalg.solve(V, self.B[:, 0])
         return lam, (self.C @ V).T * right[:, None]
 

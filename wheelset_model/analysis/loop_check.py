@@ -152,21 +152,56 @@ def margins(L: np.ndarray, omega: np.ndarray) -> tuple[float, float]:
     return float(gm_db), float(min(pms, default=np.inf))
 
 
-def sampled_margins(L: np.ndarray, omega: np.ndarray) -> tuple[float, float]:
-    """The same margins as :func:`margins` by linear interpolation between the samples (fast;
-    used inside the design loop, checked against :func:`margins`)."""
-    re, im, mag = L.real, L.imag, np.abs(L)
+def exact_margins(loop, omega: np.ndarray, L: np.ndarray | None = None) -> tuple[float, float]:
+    """The margins of :func:`margins` at the crossings of the exact loop transfer function:
+    each crossing (Im L = 0 for the gain margin, |L| = 1 for the phase margin) bracketed
+    between two samples of ``omega`` [rad/s] and refined by Brent's method on
+    ``loop(ω) = L(jω)`` (a callable on arrays of ω) to round-off; ``L``: its samples when
+    already known.  A spline through the samples (``control.stability_margins``, as
+    :func:`margins`) is not needed where the loop can be evaluated anywhere."""
+    from scipy.optimize import brentq
+
+    L = loop(omega) if L is None else L
+
+    def at(w):
+        return loop(np.array([w]))[0]
+
+    def refine(f, k):
+        a, b = omega[k], omega[k + 1]
+        return at(brentq(f, a, b, xtol=1e-13 * a, rtol=4 * np.finfo(float).eps))
+
     gms = []
-    k = np.nonzero(np.sign(im[:-1]) != np.sign(im[1:]))[0]
-    t = im[k] / (im[k] - im[k + 1])
-    re_x = re[k] + t * (re[k + 1] - re[k])
-    gms += [1.0 / abs(x) for x in re_x[re_x < 0]]
+    for k in np.nonzero(np.sign(L.imag[:-1]) != np.sign(L.imag[1:]))[0]:
+        z = refine(lambda w: at(w).imag, k)
+        if z.real < 0:
+            gms.append(1.0 / abs(z.real))
     g0 = _dc_gain_margin(L)
     if g0 is not None:
         gms.append(g0)
-    k = np.nonzero(np.sign(mag[:-1] - 1) != np.sign(mag[1:] - 1))[0]
-    t = (1 - mag[k]) / (mag[k + 1] - mag[k])
-    z = L[k] + t[:, None].ravel() * (L[k + 1] - L[k])
-    pms = np.abs(180.0 - np.abs(np.angle(z, deg=True)))
+    mag = np.abs(L)
+    pms = [abs(180.0 - abs(np.angle(refine(lambda w: abs(at(w)) - 1.0, k), deg=True)))
+           for k in np.nonzero(np.sign(mag[:-1] - 1) != np.sign(mag[1:] - 1))[0]]
     gm_db = min((abs(20 * np.log10(g)) for g in gms), default=np.inf)
+    return float(gm_db), float(min(pms, default=np.inf))
+
+
+def sampled_margins(L: np.ndarray, omega: np.ndarray) -> tuple[float, float]:
+    """The same margins as :func:`margins` by linear interpolation between the samples (fast;
+    used inside the design loop, checked against :func:`margins`)."""
+    re, im = L.real, L.imag
+    sg = np.sign(im)
+    k = np.flatnonzero(sg[:-1] != sg[1:])
+    t = im[k] / (im[k] - im[k + 1])
+    re_x = re[k] + t * (re[k + 1] - re[k])
+    g = 1.0 / np.abs(re_x[re_x < 0])
+    g0 = _dc_gain_margin(L)
+    if g0 is not None:
+        g = np.append(g, g0)
+    mag = np.abs(L)
+    sg = np.sign(mag - 1)
+    k = np.flatnonzero(sg[:-1] != sg[1:])
+    t = (1 - mag[k]) / (mag[k + 1] - mag[k])
+    z = L[k] + t * (L[k + 1] - L[k])
+    pms = np.abs(180.0 - np.abs(np.angle(z, deg=True)))
+    gm_db = np.abs(20 * np.log10(g)).min() if len(g) else np.inf
     return float(gm_db), float(pms.min()) if len(pms) else np.inf
