@@ -3,6 +3,7 @@
 #include "wheelset_core.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 
 #define WSN_PI 3.14159265358979323846
@@ -27,12 +28,23 @@ void wsn_adhesion(const wsn_law *law, double s, double v, double *mu, double *sl
 size_t wsn_work_bytes(const wsn_model *md)
 {
     size_t m = (size_t)md->m, n = 2 * m;
-    size_t doubles = 5 * m * m + WSN_OUTPUTS * n + 7 * (n + WSN_INPUTS) + n * n + 2 * n
+    size_t doubles = 4 * m * m + WSN_OUTPUTS * n + 7 * (n + WSN_INPUTS) + n * n + 2 * n
                      + n * (n + WSN_INPUTS) + 2 * n;
     size_t complexes = m * m + (size_t)WSN_MAX_CANDIDATES * 10 * m
                        + WSN_VISC_SCRATCH * m;
-    doubles += m + 2 * n * n;
+    doubles += m + n * n;
+    /* the inverted matrices with their columns padded to whole vectors, and their scratch
+     * (each aligned to a vector: + WSN_VEC) */
+    size_t ld = wsn_padded(m), ld2 = wsn_padded(n);
+    doubles += 2 * ld * m + ld2 * n + 3 * WSN_VEC;
     return doubles * sizeof(double) + complexes * sizeof(double _Complex) + 4 * m * sizeof(int);
+}
+
+/* p rounded up to a whole vector (the workspace reserves WSN_VEC doubles for it) */
+static double *aligned(double *p)
+{
+    size_t r = (size_t)((uintptr_t)p % (WSN_VEC * sizeof(double))) / sizeof(double);
+    return r ? p + (WSN_VEC - r) : p;
 }
 
 void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
@@ -43,7 +55,6 @@ void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
     w->BK = p; p += 2 * m * m;
     w->BK0 = p; p += 2 * m * m;
     w->P2c = p; p += 2 * n;
-    w->S = p; p += m * m;
     w->C = p; p += WSN_OUTPUTS * n;
     w->t1 = p; p += n + WSN_INPUTS;
     w->t2 = p; p += n + WSN_INPUTS;
@@ -62,8 +73,11 @@ void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
     p += m;
     w->Ag = p;
     p += n * n;
-    w->Gi = p;
-    p += n * n;
+    w->ld = wsn_padded(m);
+    w->ld2 = wsn_padded(n);
+    w->S = aligned(p); p = w->S + w->ld * m;
+    w->Kp = aligned(p); p = w->Kp + w->ld * m;
+    w->Gi = aligned(p); p = w->Gi + w->ld2 * n;
 
     double _Complex *z = (double _Complex *)p;
     for (int k = 0; k < WSN_MAX_CANDIDATES; k++) {
@@ -168,96 +182,243 @@ int wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rh
 
 /* ---- dense kernels (column-major, m rows) --------------------------------------------------------- */
 
-/* y = sum_j cols[:, j] x[j], j < ncols (columns of m; four at a time, so y is loaded and
- * stored once per four columns). */
-WSN_CLONES static void colsum(const double *cols, const double *x, size_t ncols, double *restrict y, size_t m)
+/* y = sum_j cols[:, j] x[j], j < ncols (columns of ld >= m, the first m rows; four at a time,
+ * so y is loaded and stored once per four columns). */
+WSN_CLONES static void colsum(const double *cols, size_t ld, const double *x, size_t ncols,
+                              double *restrict y, size_t m)
 {
     size_t j = 0;
     memset(y, 0, m * sizeof(double));
     for (; j + 4 <= ncols; j += 4) {
-        const double *c0 = cols + j * m, *c1 = c0 + m, *c2 = c1 + m, *c3 = c2 + m;
+        const double *c0 = cols + j * ld, *c1 = c0 + ld, *c2 = c1 + ld, *c3 = c2 + ld;
         const double x0 = x[j], x1 = x[j + 1], x2 = x[j + 2], x3 = x[j + 3];
         for (size_t i = 0; i < m; i++)
             y[i] += (c0[i] * x0 + c1[i] * x1) + (c2[i] * x2 + c3[i] * x3);
     }
     for (; j < ncols; j++) {
-        const double xj = x[j], *c = cols + j * m;
+        const double xj = x[j], *c = cols + j * ld;
         for (size_t i = 0; i < m; i++)
             y[i] += c[i] * xj;
     }
 }
 
-/* In-place inverse of a column-major m x m matrix (a(i, j) = a[j m + i]) by Gauss-Jordan
- * elimination with partial pivoting; piv (m) records the row interchanges.  Every update is a
- * whole column (vectorised), and a solve with the inverse is one colsum: for the few dozen
- * coordinates here that is several times faster than the two triangular solves of an LU
- * factorisation, whose short dependent loops cannot be vectorised; the step makes five to
- * fifty solves per factorisation.  -1 when a pivot is zero (singular). */
-WSN_CLONES static int invert(double *a, int *piv, size_t m, double *col)
+/* ---- in-place Gauss-Jordan inverse ---------------------------------------------------------
+ * Of an m x m matrix in columns of ld >= m rows, with partial pivoting; piv (m) records the row
+ * interchanges.  Every update is a whole column, and a solve with the inverse is one colsum:
+ * for the few dozen coordinates here that is several times faster than the two triangular
+ * solves of an LU factorisation, whose short dependent loops cannot be vectorised; the step
+ * makes five to fifty solves per factorisation.  Two pivots are eliminated per pass over the
+ * matrix (the second pivot's column brought up to date first, so the pivots, and every
+ * rounding, are those of one pivot at a time): half the loads and stores of the matrix; their
+ * multipliers stay in their own columns until the end of the pass.  The step's matrices have ld a multiple of WSN_VEC (rows
+ * past m zero, columns aligned to a vector): whole vectors then, without a remainder. */
+
+#if defined(__GNUC__)
+/* GCC's vector extension (also in mingw-w64 and clang): one AVX register, or two SSE2 ones */
+typedef double wsn_v4 __attribute__((vector_size(WSN_VEC * sizeof(double)), aligned(8)));
+#define VLOOP(q, rows) for (; q + WSN_VEC <= (rows); q += WSN_VEC)
+#define V(p) (*(wsn_v4 *)((p) + q))
+#define CV(p) (*(const wsn_v4 *)((p) + q))
+#else
+#define VLOOP(q, rows) for (; q + 1 <= (rows); q++)
+#define V(p) ((p)[q])
+#define CV(p) ((p)[q])
+#endif
+
+/* interchange rows i and p of column c */
+static inline void gj_swap(double *c, size_t i, size_t p)
 {
-    for (size_t k = 0; k < m; k++) {
-        double *ck = a + k * m;
-        size_t p = k;
-        for (size_t i = k + 1; i < m; i++)
-            if (fabs(ck[i]) > fabs(ck[p]))
-                p = i;
-        piv[k] = (int)p;
-        if (!(fabs(ck[p]) > 0.0))
-            return -1;
-        if (p != k)
-            for (size_t j = 0; j < m; j++) {
-                double t = a[j * m + k];
-                a[j * m + k] = a[j * m + p];
-                a[j * m + p] = t;
-            }
-        double inv = 1.0 / ck[k];
-        memcpy(col, ck, m * sizeof(double)); /* the multipliers of column k */
-        col[k] = 0.0;
-        memset(ck, 0, m * sizeof(double));
-        ck[k] = 1.0; /* column k of the identity, eliminated with the rest below */
-        const double *restrict cl = col;
-        size_t j = 0;
-        for (; j + 4 <= m; j += 4) { /* four columns per pass: the multipliers loaded once */
-            double *restrict c0 = a + j * m, *restrict c1 = c0 + m, *restrict c2 = c1 + m,
-                   *restrict c3 = c2 + m;
-            double r0 = c0[k] * inv, r1 = c1[k] * inv, r2 = c2[k] * inv, r3 = c3[k] * inv;
-            c0[k] = r0;
-            c1[k] = r1;
-            c2[k] = r2;
-            c3[k] = r3;
-            for (size_t i = 0; i < m; i++) {
-                double ci = cl[i];
-                c0[i] -= ci * r0;
-                c1[i] -= ci * r1;
-                c2[i] -= ci * r2;
-                c3[i] -= ci * r3;
-            }
-        }
-        for (; j < m; j++) {
-            double *restrict cj = a + j * m;
-            double r = cj[k] * inv;
-            cj[k] = r;
-            for (size_t i = 0; i < m; i++)
-                cj[i] -= cl[i] * r;
-        }
+    double t = c[i];
+    c[i] = c[p];
+    c[p] = t;
+}
+
+/* c -= x r (rows entries; row k of the multipliers x is not zeroed: the caller sets row k of
+ * c after) */
+static inline void gj_one(double *restrict c, const double *restrict x, double r, size_t rows)
+{
+    size_t q = 0;
+    VLOOP(q, rows) V(c) -= CV(x) * r;
+    for (; q < rows; q++)
+        c[q] -= x[q] * r;
+}
+
+/* c <- (c - x r) - y s */
+static inline void gj_two_rows(double *restrict c, const double *restrict x,
+                               const double *restrict y, double r, double s, size_t rows)
+{
+    size_t q = 0;
+    VLOOP(q, rows) V(c) = (V(c) - CV(x) * r) - CV(y) * s;
+    for (; q < rows; q++)
+        c[q] = (c[q] - x[q] * r) - y[q] * s;
+}
+
+/* Column c through steps k and k+1: multipliers x (step k, 1/pivot inv) and y (step k+1,
+ * inv1), g = x[k+1].  Rows k and k+1 are set after the vector loop (what it leaves there is
+ * not used: x[k] and y[k+1] are not zeroed), so no short store precedes its loads: (r - x[k] r)
+ * with x[k] = 0 is r exactly. */
+static inline void gj_two(double *restrict c, const double *restrict x,
+                          const double *restrict y, size_t k, double g, double inv,
+                          double inv1, size_t rows)
+{
+    double r = c[k] * inv, s = (c[k + 1] - g * r) * inv1;
+    gj_two_rows(c, x, y, r, s, rows);
+    c[k] = r - y[k] * s;
+    c[k + 1] = s;
+}
+
+/* four columns at once (x and y loaded once) */
+static inline void gj_two4(double *restrict c0, size_t ld, const double *restrict x,
+                           const double *restrict y, size_t k, double g, double inv,
+                           double inv1, size_t rows)
+{
+    double *c1 = c0 + ld, *c2 = c1 + ld, *c3 = c2 + ld;
+    double r0 = c0[k] * inv, r1 = c1[k] * inv, r2 = c2[k] * inv, r3 = c3[k] * inv;
+    double s0 = (c0[k + 1] - g * r0) * inv1, s1 = (c1[k + 1] - g * r1) * inv1,
+           s2 = (c2[k + 1] - g * r2) * inv1, s3 = (c3[k + 1] - g * r3) * inv1;
+    size_t q = 0;
+    VLOOP(q, rows) {
+        V(c0) = (V(c0) - CV(x) * r0) - CV(y) * s0;
+        V(c1) = (V(c1) - CV(x) * r1) - CV(y) * s1;
+        V(c2) = (V(c2) - CV(x) * r2) - CV(y) * s2;
+        V(c3) = (V(c3) - CV(x) * r3) - CV(y) * s3;
     }
-    for (size_t k = m; k-- > 0;) { /* undo the interchanges on the columns of the inverse */
+    for (; q < rows; q++) {
+        c0[q] = (c0[q] - x[q] * r0) - y[q] * s0;
+        c1[q] = (c1[q] - x[q] * r1) - y[q] * s1;
+        c2[q] = (c2[q] - x[q] * r2) - y[q] * s2;
+        c3[q] = (c3[q] - x[q] * r3) - y[q] * s3;
+    }
+    c0[k] = r0 - y[k] * s0;
+    c1[k] = r1 - y[k] * s1;
+    c2[k] = r2 - y[k] * s2;
+    c3[k] = r3 - y[k] * s3;
+    c0[k + 1] = s0;
+    c1[k + 1] = s1;
+    c2[k + 1] = s2;
+    c3[k + 1] = s3;
+}
+
+/* Pivot row of column k from row k on (partial pivoting), rows k and p interchanged in every
+ * column (a separate pass: interchanged inside the elimination pass, the short stores just
+ * before the vector loads of their column would stall them), piv[k] set; -1 when the pivot
+ * is zero (singular). */
+static inline int gj_pivot(double *a, int *piv, size_t m, size_t ld, size_t k)
+{
+    const double *c = a + k * ld;
+    size_t p = k;
+    for (size_t i = k + 1; i < m; i++)
+        if (fabs(c[i]) > fabs(c[p]))
+            p = i;
+    piv[k] = (int)p;
+    if (!(fabs(c[p]) > 0.0))
+        return -1;
+    if (p != k)
+        for (size_t j = 0; j < m; j++)
+            gj_swap(a + j * ld, k, p);
+    return 0;
+}
+
+/* y = sum_j cols[:, j] x[j], j < ncols, for columns of ld rows (a multiple of WSN_VEC): all
+ * ld rows of y, whole vectors (the arithmetic of colsum, row by row) */
+WSN_CLONES static void colsum_padded(const double *cols, size_t ld, const double *x,
+                                     size_t ncols, double *restrict y)
+{
+    size_t j = 0;
+    memset(y, 0, ld * sizeof(double));
+    for (; j + 4 <= ncols; j += 4) {
+        const double *c0 = cols + j * ld, *c1 = c0 + ld, *c2 = c1 + ld, *c3 = c2 + ld;
+        const double x0 = x[j], x1 = x[j + 1], x2 = x[j + 2], x3 = x[j + 3];
+        size_t q = 0;
+        VLOOP(q, ld) V(y) += (CV(c0) * x0 + CV(c1) * x1) + (CV(c2) * x2 + CV(c3) * x3);
+    }
+    for (; j < ncols; j++) {
+        const double xj = x[j], *c = cols + j * ld;
+        size_t q = 0;
+        VLOOP(q, ld) V(y) += CV(c) * xj;
+    }
+}
+
+/* rows: ld where that is a multiple of WSN_VEC (the padding rows are zero and stay so), else
+ * m.  The result is that of eliminating one pivot at a time, bit for bit. */
+WSN_CLONES static int invert(double *a, int *piv, size_t m, size_t ld)
+{
+    size_t rows = ld % WSN_VEC ? m : ld, k = 0;
+    for (; k + 2 <= m; k += 2) {
+        size_t k1 = k + 1;
+        double *x = a + k * ld, *y = a + k1 * ld; /* columns k and k+1: their multipliers */
+        if (gj_pivot(a, piv, m, ld, k) != 0)
+            return -1;
+        double inv = 1.0 / x[k];
+        double r = y[k] * inv; /* step k on column k+1, for its pivot */
+        gj_one(y, x, r, rows);
+        y[k] = r;
+        if (gj_pivot(a, piv, m, ld, k1) != 0) /* (x interchanged with the rest) */
+            return -1;
+        double inv1 = 1.0 / y[k1], g = x[k1];
+        size_t j = 0;
+        for (; j + 4 <= m; j += 4)
+            if (j <= k1 && k1 < j + 4) { /* (k is even: column k is in this block too) */
+                for (size_t i = j; i < j + 4; i++)
+                    if (i != k && i != k1)
+                        gj_two(a + i * ld, x, y, k, g, inv, inv1, rows);
+            } else
+                gj_two4(a + j * ld, ld, x, y, k, g, inv, inv1, rows);
+        for (; j < m; j++)
+            if (j != k && j != k1)
+                gj_two(a + j * ld, x, y, k, g, inv, inv1, rows);
+        /* columns k and k+1: those of the identity through both steps (1 inv = inv exactly) */
+        double s = (0.0 - g * inv) * inv1;
+        for (size_t i = 0; i < rows; i++)
+            x[i] = (0.0 - x[i] * inv) - y[i] * s;
+        x[k] = inv - y[k] * s;
+        x[k1] = s;
+        for (size_t i = 0; i < rows; i++)
+            y[i] = 0.0 - y[i] * inv1;
+        y[k1] = inv1;
+    }
+    if (k < m) { /* odd m: the last pivot alone */
+        double *x = a + k * ld;
+        if (gj_pivot(a, piv, m, ld, k) != 0)
+            return -1;
+        double inv = 1.0 / x[k];
+        for (size_t j = 0; j < m; j++) {
+            if (j == k)
+                continue;
+            double *cj = a + j * ld;
+            double r = cj[k] * inv;
+            gj_one(cj, x, r, rows);
+            cj[k] = r;
+        }
+        for (size_t i = 0; i < rows; i++)
+            x[i] = 0.0 - x[i] * inv;
+        x[k] = inv;
+    }
+    for (k = m; k-- > 0;) { /* undo the interchanges on the columns of the inverse */
         size_t p = (size_t)piv[k];
         if (p != k)
             for (size_t i = 0; i < m; i++) {
-                double t = a[k * m + i];
-                a[k * m + i] = a[p * m + i];
-                a[p * m + i] = t;
+                double t = a[k * ld + i];
+                a[k * ld + i] = a[p * ld + i];
+                a[p * ld + i] = t;
             }
     }
     return 0;
 }
+#undef VLOOP
+#undef V
+#undef CV
 
 /* (the clones' dispatchers stay inside the library: hidden like every non-FMI symbol) */
-int wsn_invert(double *a, int *piv, size_t m, double *col) { return invert(a, piv, m, col); }
+int wsn_invert(double *a, int *piv, size_t m, double *col)
+{
+    (void)col;
+    return invert(a, piv, m, m);
+}
+
 void wsn_colsum(const double *cols, const double *x, size_t ncols, double *y, size_t m)
 {
-    colsum(cols, x, ncols, y, m);
+    colsum(cols, m, x, ncols, y, m);
 }
 
 /* ---- the time step -------------------------------------------------------------------------------
@@ -266,7 +427,8 @@ void wsn_colsum(const double *cols, const double *x, size_t ncols, double *y, si
  * to the system augmented by the constant input (fmu.native.method).  Every solve with (I - c A),
  * c = gamma hs, reduces to one with S = I + c B + c^2 K (m x m), factorised once per step. */
 
-/* r <- (I - c A)^{-1} (r + c Bin u tau):  a = S^-1 (r1 + c (F u tau - K r2)),  b = r2 + c a */
+/* r <- (I - c A)^{-1} (r + c Bin u tau):  a = S^-1 (r1 + c (F u tau - K r2)),  b = r2 + c a
+ * (tmp: 2m of scratch) */
 static void solve_stage(const wsn_model *md, wsn_work *w, double *r, const double *fu, double tau,
                         double c, double *tmp)
 {
@@ -277,36 +439,51 @@ static void solve_stage(const wsn_model *md, wsn_work *w, double *r, const doubl
         memcpy(rhs, r, n * sizeof(double));
         for (size_t i = 0; i < m; i++)
             rhs[i] += c * tau * fu[i];
-        colsum(w->Gi, rhs, n, r, n);
+        colsum(w->Gi, w->ld2, rhs, n, r, n);
         return;
     }
-    colsum(w->BKs + m * m, r2, m, tmp, m);
+    colsum_padded(w->Kp, w->ld, r2, m, tmp);
     for (size_t i = 0; i < m; i++)
         rhs[i] = r1[i] + c * (fu[i] * tau - tmp[i]);
-    colsum(w->S, rhs, m, r1, m);
-    for (size_t i = 0; i < m; i++)
-        r2[i] += c * r1[i];
+    colsum_padded(w->S, w->ld, rhs, m, tmp);
+    for (size_t i = 0; i < m; i++) {
+        r1[i] = tmp[i];
+        r2[i] += c * tmp[i];
+    }
 }
 
 int wsn_factorise(const wsn_model *md, wsn_work *w, double hs)
 {
-    size_t m = (size_t)md->m, k = m;
+    size_t m = (size_t)md->m, k = m, ld = w->ld;
     double c = md->gamma * hs, *a = w->S;
     int *piv = w->piv;
     if (w->visc > 0.0) { /* the general system: I - c Ag (2m x 2m) */
         k = 2 * m;
+        ld = w->ld2;
         a = w->Gi;
         piv = w->gpiv;
-        for (size_t i = 0; i < k * k; i++)
-            a[i] = -c * w->Ag[i];
+        for (size_t j = 0; j < k; j++) {
+            for (size_t i = 0; i < k; i++)
+                a[j * ld + i] = -c * w->Ag[j * k + i];
+            for (size_t i = k; i < ld; i++)
+                a[j * ld + i] = 0.0;
+        }
     } else { /* the second-order form: I + c B + c^2 K (m x m) */
-        const double *B = w->BKs, *K = w->BKs + m * m;
-        for (size_t i = 0; i < m * m; i++)
-            a[i] = c * B[i] + c * c * K[i];
+        const double *restrict B = w->BKs, *restrict K = w->BKs + m * m;
+        double *restrict s = a, *restrict kp = w->Kp; /* and K padded, for the solves */
+        for (size_t j = 0; j < m; j++) {
+            for (size_t i = 0; i < m; i++) {
+                double kij = K[j * m + i];
+                s[j * ld + i] = c * B[j * m + i] + c * c * kij;
+                kp[j * ld + i] = kij;
+            }
+            for (size_t i = m; i < ld; i++)
+                s[j * ld + i] = kp[j * ld + i] = 0.0;
+        }
     }
     for (size_t i = 0; i < k; i++)
-        a[i * k + i] += 1.0;
-    if (invert(a, piv, k, w->t5) != 0)
+        a[i * ld + i] += 1.0;
+    if (invert(a, piv, k, ld) != 0)
         return -1;
     w->h_lu = hs;
     return 0;
@@ -363,7 +540,7 @@ int wsn_step(const wsn_model *md, wsn_work *w, double *x, const double *u, doubl
     if (same && w->cache_cols == cols) { /* inputs held: x <- Phi x + Gamma u */
         memcpy(w->y, x, n * sizeof(double));
         memcpy(w->y + n, u, WSN_INPUTS * sizeof(double));
-        colsum(w->phi, w->y, cols, y, n);
+        colsum(w->phi, n, w->y, cols, y, n);
     } else {
         if (w->h_lu != hs && wsn_factorise(md, w, hs) != 0)
             return -1;
@@ -392,7 +569,7 @@ int wsn_step(const wsn_model *md, wsn_work *w, double *x, const double *u, doubl
 
 void wsn_outputs(const wsn_model *md, const wsn_work *w, const double *x, double *y)
 {
-    colsum(w->C, x, 2 * (size_t)md->m, y, WSN_OUTPUTS);
+    colsum(w->C, WSN_OUTPUTS, x, 2 * (size_t)md->m, y, WSN_OUTPUTS);
     for (int k = 0; k < WSN_OUTPUTS; k++)
         y[k] += w->y0[k];
     double f[2], s[2];

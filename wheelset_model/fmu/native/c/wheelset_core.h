@@ -23,6 +23,11 @@ typedef struct {
 #define WSN_CLONES
 #endif
 
+/* The inverted matrices' columns are padded to whole vectors of WSN_VEC doubles (zero rows):
+ * the Gauss-Jordan updates are then loops of whole, aligned vectors. */
+#define WSN_VEC 4
+#define wsn_padded(rows) (((rows) + WSN_VEC - 1) / WSN_VEC * WSN_VEC)
+
 /* The reduced model q'' + B(p) q' + K(p) q = F u (docs/fmu.md, "The native FMU").
  * Coordinates with M = I; the B and K pieces column-major (m x m), the rest row-major. */
 typedef struct {
@@ -83,7 +88,8 @@ typedef struct {
     int valid, nonlinear;   /* nonlinear: the step integrates the full adhesion law */
     double visc;            /* viscosity A [1]; > 0: the step integrates the general matrix Ag */
     double *Ag;             /* 2m x 2m column-major: the realised system (A > 0) */
-    double *Gi;             /* 2m x 2m: inverse of I - gamma hs Ag */
+    double *Gi;             /* 2m x 2m: inverse of I - gamma hs Ag (columns of ld2) */
+    size_t ld, ld2;         /* padded column lengths of S and Gi (wsn_padded(m), (2m)) */
     int *gpiv;              /* 2m */
     double _Complex *cv;    /* WSN_VISC_SCRATCH m complex scratch of the realisation */
     double mu0, slope, b11;
@@ -97,7 +103,8 @@ typedef struct {
     double *C;              /* WSN_OUTPUTS x 2m, column-major */
     double y0[WSN_OUTPUTS];
     double h_lu;            /* substep of the factorisation below (0: none) */
-    double *S;              /* m x m, inverse of M + c B + c^2 K */
+    double *S;              /* m x m, inverse of M + c B + c^2 K (columns of ld) */
+    double *Kp;             /* the K of that factorisation, in columns of ld (the solves') */
     int *piv;
     double *t1, *t2, *t3, *t4, *t5, *acc, *y; /* 2m + WSN_INPUTS each */
     double *phi;            /* the step map [Phi Gamma] while the inputs are held (column-major) */
@@ -141,6 +148,8 @@ int wsn_poles(const wsn_model *md, wsn_work *w);
 int wsn_eigenvalues(double *a, int n, double *wr, double *wi);
 /* wheelset_core.c internals shared with wheelset_contact.c */
 int wsn_factorise(const wsn_model *md, wsn_work *w, double hs);
+/* In-place inverse of the column-major m x m a (the step's Gauss-Jordan elimination); piv: m;
+ * col: unused (the multipliers stay in their columns).  0, or -1 when a is singular. */
 int wsn_invert(double *a, int *piv, size_t m, double *col);
 /* y = sum_j cols[:, j] x[j] (column-major, m rows, ncols columns) */
 void wsn_colsum(const double *cols, const double *x, size_t ncols, double *y, size_t m);

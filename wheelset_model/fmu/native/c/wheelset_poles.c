@@ -26,6 +26,9 @@
 
 typedef double complex cplx;
 
+/* |z|^2: the comparisons of distances below without a hypot each */
+static double abs2(cplx z) { return creal(z) * creal(z) + cimag(z) * cimag(z); }
+
 #define NB 5 /* B pieces: B0, b11, 1/v, mu0, omega0 */
 #define NK 3 /* K pieces: K0, mu0, omega0^2 */
 
@@ -112,7 +115,7 @@ void wsn_candidate_products(const wsn_model *md, wsn_work *w, wsn_pole *c)
 /* |Q~(rho) v|^2 from the piece products (real arithmetic on the complex numbers' parts: the
  * same operations as complex products without their NaN handling, which the compiler cannot
  * vectorise, on the path of every step). */
-static double residual_norm2(size_t m, cplx rho2, cplx f1, cplx f2, const cplx *rt,
+WSN_CLONES static double residual_norm2(size_t m, cplx rho2, cplx f1, cplx f2, const cplx *rt,
                              const double *tk, const cplx *v, const cplx *Pv, const double *Bz,
                              const double *z0)
 {
@@ -153,14 +156,15 @@ void wsn_candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
     cplx a = c->sI - zz, b = wBv - wBz * c->zv + zz, q = wKv + wBz * c->zv;
     cplx disc = csqrt(b * b - 4.0 * a * q);
     cplx r1 = (-b + disc) / (2.0 * a), r2 = (-b - disc) / (2.0 * a);
-    cplx rho = cabs(r1 - c->lam) <= cabs(r2 - c->lam) ? r1 : r2;
+    cplx rho = abs2(r1 - c->lam) <= abs2(r2 - c->lam) ? r1 : r2;
     cplx f1 = (1.0 - rho) * c->zv, f2 = rho * (1.0 - rho) * c->zv, rho2 = rho * rho, rt[NB];
     for (int j = 0; j < NB; j++)
         rt[j] = rho * tb[j];
     double res = residual_norm2(m, rho2, f1, f2, rt, tk, c->v, c->Pv, w->Bz, md->z0);
     cplx d = 2.0 * rho * a + b; /* w^H Q~'(rho) v */
     c->lam = rho;
-    c->err = md->pole_safety * c->wnorm * sqrt(res) / (cabs(d) > 0 ? cabs(d) : 1e-300);
+    double ad = cabs(d);
+    c->err = md->pole_safety * c->wnorm * sqrt(res) / (ad > 0 ? ad : 1e-300);
     if (!isfinite(c->err) || !isfinite(creal(rho)) || !isfinite(cimag(rho)))
         c->err = INFINITY;
 }
@@ -190,7 +194,7 @@ void wsn_direct_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
     cplx b = wsn_cdot(c->w, Bv, m) - wBz * zv + zz, q = wsn_cdot(c->w, Kv, m) + wBz * zv;
     cplx disc = csqrt(b * b - 4.0 * a * q);
     cplx r1 = (-b + disc) / (2.0 * a), r2 = (-b - disc) / (2.0 * a);
-    cplx rho = cabs(r1 - c->lam) <= cabs(r2 - c->lam) ? r1 : r2;
+    cplx rho = abs2(r1 - c->lam) <= abs2(r2 - c->lam) ? r1 : r2;
     double res = 0.0;
     for (size_t i = 0; i < m; i++) {
         cplx r = rho * rho * c->v[i] + rho * Bv[i] + Kv[i] + (1.0 - rho) * zv * w->Bz[i] +
@@ -333,8 +337,9 @@ static int tracked_maximum(const wsn_model *md, wsn_work *w, double *mr)
         cplx li = w->cand[i].lam;
         if (!isfinite(creal(li)) || !isfinite(cimag(li)))
             return -1;
+        double near = md->duplicate_tolerance * (1.0 + cabs(li));
         for (int j = i + 1; j < w->ncand; j++)
-            if (cabs(li - w->cand[j].lam) <= md->duplicate_tolerance * (1.0 + cabs(li)) &&
+            if (abs2(li - w->cand[j].lam) <= near * near &&
                 wsn_reseed_candidate(md, w, &w->cand[i], &w->cand[j]) != 0)
                 return -1;
     }
