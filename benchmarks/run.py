@@ -334,6 +334,13 @@ def fmu_whole_runs(quick):
     run(quick)
 
 
+@benchmark
+def design_antislip(quick):
+    from design_antislip import design_antislip as run
+
+    run(quick)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repetitions")

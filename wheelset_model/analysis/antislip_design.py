@@ -27,7 +27,9 @@ bands and each band's controller is designed on that band's points alone (one se
 speeds cannot hold the margins at the corner s0 = max, v = min and the bending modes reached
 at higher speeds at once, docs/control.md).  Each band's design runs in rounds: tuned on a
 subset of its active points, checked on all of them, the failing ones added.  The final check
-uses eigenvectors for the mode kinds and ``control.stability_margins`` for the margins.
+uses the full closed loop, eigenvectors for the mode kinds and the margins at the loop's exact
+crossings; the search's score takes its poles from the modally reduced plant
+(:mod:`~.loop_reduction`) and runs on every core (:class:`~.score_pool.ScorePool`).
 """
 
 from __future__ import annotations

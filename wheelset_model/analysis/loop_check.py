@@ -1,6 +1,7 @@
 """Checks of the traction-drive loop at one operating point: closed-loop modes with their
 kinds (slip, torsion, bending) and damping, the bending modes against the open loop, and the
-loop's stability margins (``control.stability_margins``).
+loop's stability margins (at the exact crossings of the loop, and with
+``control.stability_margins`` on its samples).
 
 Mode kinds come from the share of kinetic energy of each closed-loop eigenvector in the DOF
 groups of :func:`wheelset_model.axle.modal.energy_fractions` (the reduced coordinates mapped back
