@@ -16,6 +16,10 @@ def test_control_section_writes_figure_table_and_design(tmp_path):
     # on the falling branch (s0 = 0.014) the slip pole is unstable: positive real part
     assert all(float(r.split("|")[-2]) > 0 for r in rows if r.startswith("| 0.014"))
     assert "requirements met on the whole grid: True" in text
+    # the design's time beside the machine's eigh, so a reader can scale it (issue contract)
+    line = next(x for x in md if x.startswith("Design time "))
+    seconds, eigh = float(line.split()[2]), float(line.split("(")[-1].split()[0])
+    assert 0 < eigh < 1e3 * seconds and "× one bare eigh" in line
 
 
 def test_drive_slave_found_in_the_tree_or_the_working_folder(tmp_path, monkeypatch):

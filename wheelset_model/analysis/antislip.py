@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.lapack import dgeev
 
 from wheelset_model.units import ms_to_kmh
 from wheelset_model.analysis.drive_loop import AntiSlipController, DriveParameters, LoopPlant
@@ -220,7 +221,11 @@ class LoopPoint:
         plant's."""
         cand = controller if isinstance(controller, Candidate) else Candidate(
             controller, self.plant.radius)
-        lam = np.linalg.eigvals(self.reduced.closed_loop(cand.matrices(self.speed)))
+        wr, wi, *_, info = dgeev(self.reduced.closed_loop(cand.matrices(self.speed)),
+                                 compute_vl=0, compute_vr=0, overwrite_a=1)
+        if info != 0:
+            return -np.inf  # the eigenvalues did not converge: no candidate to keep
+        lam = wr + 1j * wi
         a = np.abs(lam)
         keep = (lam.imag >= -1e-9) & (a > 1e-5) & (a < 2 * np.pi * 400)
         lam, a = lam[keep], a[keep]

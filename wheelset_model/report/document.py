@@ -292,8 +292,11 @@ def control_section(out: Path, model_file=None, quick: bool = False, fmu: bool =
     """Markdown lines of the control section: frequency responses torque → slip and
     torque → twist over the operating envelope (full preset, resonances marked), the
     anti-slip design on the grid, and (with ``fmu``) its co-simulation check."""
+    import os
+
     from wheelset_model.analysis.antislip_design import default_grid, design_antislip, fmu_linear_model
     from wheelset_model.analysis.responses import frequency_responses
+    from wheelset_model.axle.modal import reference_eigh_seconds
     from wheelset_model.plotting.control import plot_frequency_responses
     from wheelset_model.units import ms_to_kmh
 
@@ -315,11 +318,17 @@ def control_section(out: Path, model_file=None, quick: bool = False, fmu: bool =
     step("control: anti-slip design")
     n = 5 if quick else 12
     slips, speeds = default_grid(n_slip=n, n_speed=n)
-    d = design_antislip(model, slips, speeds)
+    workers = os.cpu_count() or 1
+    eigh = reference_eigh_seconds()  # the machine's unit of time, measured just before
+    start = time.perf_counter()
+    d = design_antislip(model, slips, speeds, workers=workers)
+    seconds = time.perf_counter() - start
     js = d.to_dict()
     md += [f"Anti-slip controller designed on the {n} × {n} grid s0 = 0.001 … 0.03, "
            "v = 10 … 200 km/h (`wheelset design-antislip`, docs/control.md):", "",
-           "```", d.table(), "```", ""]
+           "```", d.table(), "```", "",
+           f"Design time {seconds:.1f} s on {workers} processes = {seconds / eigh:.0f} × one "
+           f"bare eigh of the default 210-DOF model ({eigh * 1e3:.2f} ms here).", ""]
     if fmu:
         md += _control_cosim(out, model, d, js, step)
     return md
