@@ -79,6 +79,14 @@ void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
     w->Kp = aligned(p); p = w->Kp + w->ld * m;
     w->Gi = aligned(p); p = w->Gi + w->ld2 * n;
 
+    const double *pieces[8] = {md->B0, md->B_b11, md->B_lat, md->B_N, md->B_G,
+                               md->K0, md->K_N, md->K_spin};
+    for (int j = 0; j < 8; j++) {
+        size_t i = 0;
+        while (i < m * m && pieces[j][i] == 0.0)
+            i++;
+        w->zero_piece[j] = i == m * m;
+    }
     double _Complex *z = (double _Complex *)p;
     for (int k = 0; k < WSN_MAX_CANDIDATES; k++) {
         w->cand[k].v = z;
@@ -97,14 +105,21 @@ void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
  * Coordinates with M = I.  B and K are kept column by column (w->BK: the 2m columns of
  * [B K], each m long), so every product below is a sum of contiguous columns. */
 
-static void affine(double *out, size_t len, const double *base, int k, const double *const *pieces,
-                   const double *coef)
+/* out = base + sum_j coef[j] pieces[j], piece by piece (each element summed in the order of
+ * the pieces); a piece of zeros (none = 1: K_spin of a model without spin stiffness) adds
+ * nothing and is left out. */
+WSN_CLONES static void affine(double *restrict out, size_t len, const double *base, int k,
+                              const double *const *pieces, const double *coef,
+                              const unsigned char *none)
 {
-    for (size_t i = 0; i < len; i++) {
-        double s = base[i];
-        for (int j = 0; j < k; j++)
-            s += coef[j] * pieces[j][i];
-        out[i] = s;
+    memcpy(out, base, len * sizeof(double));
+    for (int j = 0; j < k; j++) {
+        const double *restrict p = pieces[j];
+        const double cj = coef[j];
+        if (none[j])
+            continue;
+        for (size_t i = 0; i < len; i++)
+            out[i] += cj * p[i];
     }
 }
 
@@ -119,16 +134,16 @@ int wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rh
     double omega0 = md->spin_per_speed * v;
     const double *bp[4] = {md->B_b11, md->B_lat, md->B_N, md->B_G};
     double bc[4] = {w->b11, 1.0 / v, w->mu0, omega0};
-    affine(w->BK, m * m, md->B0, 4, bp, bc);
+    affine(w->BK, m * m, md->B0, 4, bp, bc, w->zero_piece + 1);
     const double *kp[2] = {md->K_N, md->K_spin};
     double kc[2] = {w->mu0, omega0 * omega0};
-    affine(w->BK + m * m, m * m, md->K0, 2, kp, kc);
+    affine(w->BK + m * m, m * m, md->K0, 2, kp, kc, w->zero_piece + 6);
     w->nonlinear = nonlinear;
     w->BKs = w->BK;
     if (nonlinear) { /* A0: without b11 and the mu0 normal-load terms, both in f_c (checked) */
         double bc0[4] = {0.0, 1.0 / v, 0.0, omega0}, kc0[2] = {0.0, omega0 * omega0};
-        affine(w->BK0, m * m, md->B0, 4, bp, bc0);
-        affine(w->BK0 + m * m, m * m, md->K0, 2, kp, kc0);
+        affine(w->BK0, m * m, md->B0, 4, bp, bc0, w->zero_piece + 1);
+        affine(w->BK0 + m * m, m * m, md->K0, 2, kp, kc0, w->zero_piece + 6);
         w->BKs = w->BK0;
     }
     w->p2_h = 0.0;
@@ -452,6 +467,22 @@ static void solve_stage(const wsn_model *md, wsn_work *w, double *r, const doubl
     }
 }
 
+/* s = c B + c^2 K and kp = K, in columns of ld (zero rows past m) */
+WSN_CLONES static void iteration_matrix(double *restrict s, double *restrict kp,
+                                        const double *restrict B, const double *restrict K,
+                                        double c, size_t m, size_t ld)
+{
+    for (size_t j = 0; j < m; j++) {
+        for (size_t i = 0; i < m; i++) {
+            double kij = K[j * m + i];
+            s[j * ld + i] = c * B[j * m + i] + c * c * kij;
+            kp[j * ld + i] = kij;
+        }
+        for (size_t i = m; i < ld; i++)
+            s[j * ld + i] = kp[j * ld + i] = 0.0;
+    }
+}
+
 int wsn_factorise(const wsn_model *md, wsn_work *w, double hs)
 {
     size_t m = (size_t)md->m, k = m, ld = w->ld;
@@ -469,17 +500,7 @@ int wsn_factorise(const wsn_model *md, wsn_work *w, double hs)
                 a[j * ld + i] = 0.0;
         }
     } else { /* the second-order form: I + c B + c^2 K (m x m) */
-        const double *restrict B = w->BKs, *restrict K = w->BKs + m * m;
-        double *restrict s = a, *restrict kp = w->Kp; /* and K padded, for the solves */
-        for (size_t j = 0; j < m; j++) {
-            for (size_t i = 0; i < m; i++) {
-                double kij = K[j * m + i];
-                s[j * ld + i] = c * B[j * m + i] + c * c * kij;
-                kp[j * ld + i] = kij;
-            }
-            for (size_t i = m; i < ld; i++)
-                s[j * ld + i] = kp[j * ld + i] = 0.0;
-        }
+        iteration_matrix(a, w->Kp, w->BKs, w->BKs + m * m, c, m, ld);
     }
     for (size_t i = 0; i < k; i++)
         a[i * ld + i] += 1.0;

@@ -105,6 +105,7 @@ typedef struct {
     double h_lu;            /* substep of the factorisation below (0: none) */
     double *S;              /* m x m, inverse of M + c B + c^2 K (columns of ld) */
     double *Kp;             /* the K of that factorisation, in columns of ld (the solves') */
+    unsigned char zero_piece[8]; /* the model's B0..B_G, K0..K_spin pieces that are all zero */
     int *piv;
     double *t1, *t2, *t3, *t4, *t5, *acc, *y; /* 2m + WSN_INPUTS each */
     double *phi;            /* the step map [Phi Gamma] while the inputs are held (column-major) */

@@ -52,8 +52,8 @@ static const double *piece(const wsn_model *md, int j)
     return p[j];
 }
 
-/* y = X v for a real column-major m x m X and complex v; yh = w^H X (as a column) */
-static void cmatvec(const double *X, const cplx *v, cplx *y, size_t m)
+/* y = X v for a real column-major m x m X and complex v */
+static inline void cmatvec(const double *X, const cplx *v, cplx *y, size_t m)
 {
     for (size_t i = 0; i < m; i++)
         y[i] = 0.0;
@@ -83,15 +83,28 @@ double wsn_cnorm(const cplx *a, size_t m)
 
 /* ---- one candidate ----------------------------------------------------------------------------- */
 
+/* Pv[j] = X_j v for every piece (a piece of zeros: zeros) */
+WSN_CLONES static void piece_products(const wsn_model *md, const unsigned char *zero,
+                                      const cplx *v, cplx *Pv)
+{
+    size_t m = (size_t)md->m;
+    for (int j = 0; j < NB + NK; j++) {
+        cplx *y = Pv + (size_t)j * m;
+        if (zero[j])
+            for (size_t i = 0; i < m; i++)
+                y[i] = 0.0;
+        else
+            cmatvec(piece(md, j), v, y, m);
+    }
+}
+
 /* Products of every piece with the candidate's vectors: Pv[j] = X_j v, s[j] = w^H X_j v. */
 void wsn_candidate_products(const wsn_model *md, wsn_work *w, wsn_pole *c)
 {
     size_t m = (size_t)md->m;
-    for (int j = 0; j < NB + NK; j++) {
-        cplx *Pv = c->Pv + (size_t)j * m;
-        cmatvec(piece(md, j), c->v, Pv, m);
-        c->s[j] = wsn_cdot(c->w, Pv, m);
-    }
+    piece_products(md, w->zero_piece, c->v, c->Pv);
+    for (int j = 0; j < NB + NK; j++)
+        c->s[j] = wsn_cdot(c->w, c->Pv + (size_t)j * m, m);
     c->sI = wsn_cdot(c->w, c->v, m);
     c->zv = 0.0;
     c->wz = 0.0;
@@ -224,17 +237,23 @@ void wsn_inverse_step(const wsn_model *md, const wsn_work *w, wsn_pole *c)
 
 /* Inverse iteration at the current point from the candidate's vectors and value: one
  * factorisation at the value (refactorised once if that is not enough), then the piece
- * products for the following steps. */
+ * products for the following steps.  Q~ is quadratic in l: at a fixed shift the vectors
+ * converge to those of the linear problem Q~(shift), within O(|shift - pole|) of the pole's,
+ * and the bound stops falling there (measured: the same to three digits from the second
+ * iteration on); so a round ends as soon as an iteration no longer halves the bound, and only
+ * the next factorisation, at the new value, improves it. */
 void wsn_candidate_refine(const wsn_model *md, wsn_work *w, wsn_pole *c, int iterations)
 {
     for (int round = 0; round < 2; round++) {
         /* the shift just off the value: at an exact (double) pole Q~ would be singular */
         wsn_q_factor(md, w, c->lam + 1e-9 * (1.0 + cabs(c->lam)) * (1.0 + 0.5 * I));
+        double last = INFINITY;
         for (int it = 0; it < iterations; it++) {
             wsn_inverse_step(md, w, c);
             wsn_direct_update(md, w, c);
-            if (c->err <= md->pole_tolerance)
+            if (c->err <= md->pole_tolerance || !(c->err < 0.5 * last))
                 break;
+            last = c->err;
         }
         if (c->err <= md->pole_tolerance)
             break;
