@@ -105,22 +105,51 @@ void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
  * Coordinates with M = I.  B and K are kept column by column (w->BK: the 2m columns of
  * [B K], each m long), so every product below is a sum of contiguous columns. */
 
-/* out = base + sum_j coef[j] pieces[j], piece by piece (each element summed in the order of
- * the pieces); a piece of zeros (none = 1: K_spin of a model without spin stiffness) adds
+/* out = from + c0 p0 (+ c1 p1): in place when from is out */
+static inline void add_pieces(double *out, const double *from, size_t len, int two,
+                              const double *restrict p0, double c0, const double *restrict p1,
+                              double c1)
+{
+    if (from != out) {
+        double *restrict o = out;
+        const double *restrict f = from;
+        if (two)
+            for (size_t i = 0; i < len; i++)
+                o[i] = (f[i] + c0 * p0[i]) + c1 * p1[i];
+        else
+            for (size_t i = 0; i < len; i++)
+                o[i] = f[i] + c0 * p0[i];
+    } else {
+        double *restrict o = out;
+        if (two)
+            for (size_t i = 0; i < len; i++)
+                o[i] = (o[i] + c0 * p0[i]) + c1 * p1[i];
+        else
+            for (size_t i = 0; i < len; i++)
+                o[i] = o[i] + c0 * p0[i];
+    }
+}
+
+/* out = base + sum_j coef[j] pieces[j] (each element summed in the order of the pieces), two
+ * pieces per pass; a piece of zeros (none = 1: K_spin of a model without spin stiffness) adds
  * nothing and is left out. */
-WSN_CLONES static void affine(double *restrict out, size_t len, const double *base, int k,
+WSN_CLONES static void affine(double *out, size_t len, const double *base, int k,
                               const double *const *pieces, const double *coef,
                               const unsigned char *none)
 {
-    memcpy(out, base, len * sizeof(double));
-    for (int j = 0; j < k; j++) {
-        const double *restrict p = pieces[j];
-        const double cj = coef[j];
-        if (none[j])
-            continue;
-        for (size_t i = 0; i < len; i++)
-            out[i] += cj * p[i];
-    }
+    const double *p[8];
+    double c[8];
+    int n = 0;
+    for (int j = 0; j < k && j < 8; j++)
+        if (!none[j]) {
+            p[n] = pieces[j];
+            c[n++] = coef[j];
+        }
+    if (n == 0)
+        memcpy(out, base, len * sizeof(double));
+    for (int j = 0; j < n; j += 2)
+        add_pieces(out, j ? out : base, len, j + 1 < n, p[j], c[j], j + 1 < n ? p[j + 1] : p[j],
+                   j + 1 < n ? c[j + 1] : 0.0);
 }
 
 int wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rho, double A,
@@ -341,6 +370,17 @@ WSN_CLONES static void colsum_padded(const double *cols, size_t ld, const double
 {
     size_t j = 0;
     memset(y, 0, ld * sizeof(double));
+    for (; j + 8 <= ncols; j += 8) { /* two groups of four per pass: y loaded and stored once */
+        const double *c0 = cols + j * ld, *c1 = c0 + ld, *c2 = c1 + ld, *c3 = c2 + ld,
+                     *c4 = c3 + ld, *c5 = c4 + ld, *c6 = c5 + ld, *c7 = c6 + ld;
+        const double x0 = x[j], x1 = x[j + 1], x2 = x[j + 2], x3 = x[j + 3], x4 = x[j + 4],
+                     x5 = x[j + 5], x6 = x[j + 6], x7 = x[j + 7];
+        size_t q = 0;
+        VLOOP(q, ld) {
+            V(y) += (CV(c0) * x0 + CV(c1) * x1) + (CV(c2) * x2 + CV(c3) * x3);
+            V(y) += (CV(c4) * x4 + CV(c5) * x5) + (CV(c6) * x6 + CV(c7) * x7);
+        }
+    }
     for (; j + 4 <= ncols; j += 4) {
         const double *c0 = cols + j * ld, *c1 = c0 + ld, *c2 = c1 + ld, *c3 = c2 + ld;
         const double x0 = x[j], x1 = x[j + 1], x2 = x[j + 2], x3 = x[j + 3];

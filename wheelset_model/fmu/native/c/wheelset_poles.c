@@ -241,8 +241,11 @@ void wsn_inverse_step(const wsn_model *md, const wsn_work *w, wsn_pole *c)
  * converge to those of the linear problem Q~(shift), within O(|shift - pole|) of the pole's,
  * and the bound stops falling there (measured: the same to three digits from the second
  * iteration on); so a round ends as soon as an iteration no longer halves the bound, and only
- * the next factorisation, at the new value, improves it. */
-void wsn_candidate_refine(const wsn_model *md, wsn_work *w, wsn_pole *c, int iterations)
+ * the next factorisation, at the new value, improves it.  The refinement also ends once the
+ * pole's real part plus its bound lies below `lower` (the pole cannot be the largest real part:
+ * tracked_maximum; -INFINITY: refine to the tolerance). */
+static void refine_below(const wsn_model *md, wsn_work *w, wsn_pole *c, int iterations,
+                         double lower)
 {
     for (int round = 0; round < 2; round++) {
         /* the shift just off the value: at an exact (double) pole Q~ would be singular */
@@ -251,15 +254,21 @@ void wsn_candidate_refine(const wsn_model *md, wsn_work *w, wsn_pole *c, int ite
         for (int it = 0; it < iterations; it++) {
             wsn_inverse_step(md, w, c);
             wsn_direct_update(md, w, c);
-            if (c->err <= md->pole_tolerance || !(c->err < 0.5 * last))
+            if (c->err <= md->pole_tolerance || creal(c->lam) + c->err < lower ||
+                !(c->err < 0.5 * last))
                 break;
             last = c->err;
         }
-        if (c->err <= md->pole_tolerance)
+        if (c->err <= md->pole_tolerance || creal(c->lam) + c->err < lower)
             break;
     }
     wsn_candidate_products(md, w, c);
     wsn_candidate_update(md, w, c);
+}
+
+void wsn_candidate_refine(const wsn_model *md, wsn_work *w, wsn_pole *c, int iterations)
+{
+    refine_below(md, w, c, iterations, -INFINITY);
 }
 
 /* ---- all poles ------------------------------------------------------------------------------- */
@@ -370,7 +379,7 @@ static int tracked_maximum(const wsn_model *md, wsn_work *w, double *mr)
     for (int i = 0; i < w->ncand; i++) {
         wsn_pole *c = &w->cand[i];
         if (creal(c->lam) + c->err >= lower && c->err > md->pole_tolerance) {
-            wsn_candidate_refine(md, w, c, 3);
+            refine_below(md, w, c, 3, lower);
             /* still not known well enough: near a double pole the first-order bound is far
              * larger than the error of the converged value; such a pole decides nothing while
              * it lies a margin left of the largest real part, else start again */
