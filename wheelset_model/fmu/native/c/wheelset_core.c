@@ -106,7 +106,7 @@ void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
  * [B K], each m long), so every product below is a sum of contiguous columns. */
 
 /* out = from + c0 p0 (+ c1 p1): in place when from is out */
-static inline void add_pieces(double *out, const double *from, size_t len, int two,
+WSN_INLINE void add_pieces(double *out, const double *from, size_t len, int two,
                               const double *restrict p0, double c0, const double *restrict p1,
                               double c1)
 {
@@ -270,7 +270,7 @@ typedef double wsn_v4 __attribute__((vector_size(WSN_VEC * sizeof(double)), alig
 #endif
 
 /* interchange rows i and p of column c */
-static inline void gj_swap(double *c, size_t i, size_t p)
+WSN_INLINE void gj_swap(double *c, size_t i, size_t p)
 {
     double t = c[i];
     c[i] = c[p];
@@ -279,7 +279,7 @@ static inline void gj_swap(double *c, size_t i, size_t p)
 
 /* c -= x r (rows entries; row k of the multipliers x is not zeroed: the caller sets row k of
  * c after) */
-static inline void gj_one(double *restrict c, const double *restrict x, double r, size_t rows)
+WSN_INLINE void gj_one(double *restrict c, const double *restrict x, double r, size_t rows)
 {
     size_t q = 0;
     VLOOP(q, rows) V(c) -= CV(x) * r;
@@ -288,7 +288,7 @@ static inline void gj_one(double *restrict c, const double *restrict x, double r
 }
 
 /* c <- (c - x r) - y s */
-static inline void gj_two_rows(double *restrict c, const double *restrict x,
+WSN_INLINE void gj_two_rows(double *restrict c, const double *restrict x,
                                const double *restrict y, double r, double s, size_t rows)
 {
     size_t q = 0;
@@ -301,7 +301,7 @@ static inline void gj_two_rows(double *restrict c, const double *restrict x,
  * inv1), g = x[k+1].  Rows k and k+1 are set after the vector loop (what it leaves there is
  * not used: x[k] and y[k+1] are not zeroed), so no short store precedes its loads: (r - x[k] r)
  * with x[k] = 0 is r exactly. */
-static inline void gj_two(double *restrict c, const double *restrict x,
+WSN_INLINE void gj_two(double *restrict c, const double *restrict x,
                           const double *restrict y, size_t k, double g, double inv,
                           double inv1, size_t rows)
 {
@@ -312,7 +312,7 @@ static inline void gj_two(double *restrict c, const double *restrict x,
 }
 
 /* four columns at once (x and y loaded once) */
-static inline void gj_two4(double *restrict c0, size_t ld, const double *restrict x,
+WSN_INLINE void gj_two4(double *restrict c0, size_t ld, const double *restrict x,
                            const double *restrict y, size_t k, double g, double inv,
                            double inv1, size_t rows)
 {
@@ -347,7 +347,7 @@ static inline void gj_two4(double *restrict c0, size_t ld, const double *restric
  * column (a separate pass: interchanged inside the elimination pass, the short stores just
  * before the vector loads of their column would stall them), piv[k] set; -1 when the pivot
  * is zero (singular). */
-static inline int gj_pivot(double *a, int *piv, size_t m, size_t ld, size_t k)
+WSN_INLINE int gj_pivot(double *a, int *piv, size_t m, size_t ld, size_t k)
 {
     const double *c = a + k * ld;
     size_t p = k;

@@ -22,6 +22,14 @@ typedef struct {
 #else
 #define WSN_CLONES
 #endif
+/* The helpers of a cloned function are inlined into each clone: a helper left out of line is
+ * compiled once, for the default target, and runs as SSE code inside the AVX2 clone (measured:
+ * a pivot search out of line cost a third of the inversion). */
+#if defined(__GNUC__)
+#define WSN_INLINE static inline __attribute__((always_inline))
+#else
+#define WSN_INLINE static inline
+#endif
 
 /* The inverted matrices' columns are padded to whole vectors of WSN_VEC doubles (zero rows):
  * the Gauss-Jordan updates are then loops of whole, aligned vectors. */

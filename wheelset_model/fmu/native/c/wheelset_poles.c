@@ -45,7 +45,7 @@ void wsn_coefficients(const wsn_model *md, const wsn_work *w, double tb[5], doub
     tk[2] = omega0 * omega0;
 }
 
-static const double *piece(const wsn_model *md, int j)
+WSN_INLINE const double *piece(const wsn_model *md, int j)
 {
     const double *p[NB + NK] = {md->B0, md->B_b11, md->B_lat, md->B_N, md->B_G,
                                 md->K0, md->K_N, md->K_spin};
@@ -53,7 +53,7 @@ static const double *piece(const wsn_model *md, int j)
 }
 
 /* y = X v for a real column-major m x m X and complex v */
-static inline void cmatvec(const double *X, const cplx *v, cplx *y, size_t m)
+WSN_INLINE void cmatvec(const double *X, const cplx *v, cplx *y, size_t m)
 {
     for (size_t i = 0; i < m; i++)
         y[i] = 0.0;
