@@ -13,7 +13,7 @@ typedef double complex cplx;
  * real pole nearby, found by inverse iteration next to the first with the first deflated
  * (distinct eigenpairs of l^2 M + l B + K satisfy w_a^H ((l_a + l_b) M + B) v_b = 0). */
 
-static void conjugate_candidate(const wsn_model *md, const wsn_pole *src, wsn_pole *dst)
+void wsn_conjugate_candidate(const wsn_model *md, const wsn_pole *src, wsn_pole *dst)
 {
     size_t m = (size_t)md->m;
     for (size_t i = 0; i < 10 * m; i++) /* v, w and the 8 piece products are contiguous */
@@ -63,7 +63,7 @@ int wsn_reseed_candidate(const wsn_model *md, wsn_work *w, const wsn_pole *keep,
 {
     size_t m = (size_t)md->m;
     if (cimag(keep->lam) != 0.0) {
-        conjugate_candidate(md, keep, lost);
+        wsn_conjugate_candidate(md, keep, lost);
         return 0;
     }
     if (w->ncand >= WSN_MAX_CANDIDATES) /* the scratch below is the last slot */

@@ -375,11 +375,30 @@ static int tracked_maximum(const wsn_model *md, wsn_work *w, double *mr)
     for (int i = 0; i < w->ncand; i++)
         if (creal(w->cand[i].lam) - w->cand[i].err > lower)
             lower = creal(w->cand[i].lam) - w->cand[i].err;
+    /* The candidates' values before any refinement of this step: a candidate that is the exact
+     * conjugate of one refined already (the two poles of a pair tracked since their last
+     * refinement: every update is symmetric under conjugation, bit for bit) is that one's
+     * conjugate, taken instead of refined again. */
+    cplx before[WSN_MAX_CANDIDATES];
+    unsigned char refined[WSN_MAX_CANDIDATES];
+    for (int i = 0; i < w->ncand; i++) {
+        before[i] = w->cand[i].lam;
+        refined[i] = 0;
+    }
     double best = floor;
     for (int i = 0; i < w->ncand; i++) {
         wsn_pole *c = &w->cand[i];
         if (creal(c->lam) + c->err >= lower && c->err > md->pole_tolerance) {
-            refine_below(md, w, c, 3, lower);
+            int twin = -1;
+            for (int j = 0; j < i && twin < 0 && cimag(before[i]) != 0.0; j++)
+                if (refined[j] && creal(before[j]) == creal(before[i]) &&
+                    cimag(before[j]) == -cimag(before[i]))
+                    twin = j;
+            if (twin >= 0)
+                wsn_conjugate_candidate(md, &w->cand[twin], c);
+            else
+                refine_below(md, w, c, 3, lower);
+            refined[i] = 1;
             /* still not known well enough: near a double pole the first-order bound is far
              * larger than the error of the converged value; such a pole decides nothing while
              * it lies a margin left of the largest real part, else start again */
