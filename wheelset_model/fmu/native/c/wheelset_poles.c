@@ -294,6 +294,13 @@ static int track_from_scratch(const wsn_model *md, wsn_work *w)
         }
         c->lam = l * (1.0 + 1e-10) + 1e-10;
         wsn_candidate_refine(md, w, c, 4);
+        /* the other pole of a pair (the eigen-solution gives the two as exact conjugates): the
+         * conjugate of this one, so that the two are tracked as twins (tracked_maximum) */
+        if (cimag(l) != 0.0 && i + 1 < n && i + 1 != zero && w->wr[i + 1] == w->wr[i] &&
+            w->wi[i + 1] == -w->wi[i] && w->ncand < WSN_MAX_CANDIDATES) {
+            wsn_conjugate_candidate(md, c, &w->cand[w->ncand++]);
+            i++;
+        }
     }
     w->tracked = 1;
     return 0;
