@@ -15,13 +15,14 @@ the design's time.  Here the plant is cut to the modes that can move a pole in t
   ``|R_ik|·|s| / (|λ_k|·|s − λ_k|)``; it is taken at its largest over ``|s| ≤`` 1.15 · 2π ·
   BAND_HZ on three rays of the s-plane (the imaginary axis, 135° and the negative real
   axis), relative to the largest ``|P_i(jω)|`` there, and a mode is dropped only below
-  ``tolerance`` (default 1e-8) for both outputs;
+  ``tolerance`` (default 1e-7) for both outputs;
 * the dropped modes enter as their exact static response (a feed-through
   ``D = −C_h A_h⁻¹ B_h``), so the plant's steady state is kept exactly.
 
-On the default grid this keeps 31–39 of the 70 states, and the design's score agrees with the
-full model's to 2e-6 (relative, largest over random controllers; tested).  The search alone
-uses it: the final check of every grid point runs on the full closed loop.
+On the default grid this keeps 29–42 of the 70 states (median 31); over 21 of its points and
+ten controllers around the designed one, the closed-loop poles in the band agree with the full
+closed loop's to 2e-6 (relative) and the design's score to 3e-6 (tested on three points).  The
+search alone uses it: the final check of every grid point runs on the full closed loop.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from wheelset_model.analysis.drive_loop import BAND_HZ, TWO_PI, ZERO_POLE, LoopP
 BAND_MARGIN = 1.15
 
 #: Relative error of a dropped mode's static correction in the band (see the module) [1].
-TOLERANCE = 1e-8
+TOLERANCE = 1e-7
 
 
 @dataclass(frozen=True)
