@@ -105,26 +105,38 @@ def _log_grid() -> np.ndarray:
 class Candidate:
     """A controller made ready to be scored at many points of one model (one evaluation of
     the design's search): its matrices' speed-independent part and its tachometer feedback
-    H(jω) on the common log grid, each computed once.
+    H(jω) on the common log grid and on the refinements of ``points``, each computed once
+    (one call on all the frequencies).
 
     Parameters
     ----------
     controller : AntiSlipController
     radius : float
         Rolling radius [m] of the model the points belong to.
+    points : sequence of LoopPoint, optional
+        The points it will be scored at (others compute their refinements' H when scored).
     """
 
-    def __init__(self, controller: AntiSlipController, radius: float):
+    def __init__(self, controller: AntiSlipController, radius: float, points=()):
         self.controller = controller
         A, B0, C, D = controller.matrices(0.0, radius)
         self._matrices = (A, B0, C, D)
         self._dB = controller.matrices(1.0, radius)[1] - B0  # B is affine in the speed
-        self.log_feedback = controller.speed_feedback(_log_grid())
+        log = _log_grid()
+        ends = np.cumsum([len(log)] + [len(p.refined_omega) for p in points])
+        H = controller.speed_feedback(np.concatenate([log] + [p.refined_omega for p in points]))
+        self.log_feedback = H[:len(log)]
+        self._refined = {id(p): H[a:b] for p, a, b in zip(points, ends[:-1], ends[1:])}
 
     def matrices(self, speed: float):
         """The controller's ``(A, B, C, D)`` at speed [m/s]."""
         A, B0, C, D = self._matrices
         return A, B0 + speed * self._dB, C, D
+
+    def refined_feedback(self, point) -> np.ndarray:
+        """H(jω) at ``point``'s refinements of the log grid (``point.refined_omega``)."""
+        H = self._refined.get(id(point))
+        return H if H is not None else self.controller.speed_feedback(point.refined_omega)
 
 
 class LoopPoint:
@@ -158,10 +170,10 @@ class LoopPoint:
         # ω = the common log grid and this point's refinements: H(jω) of both, merged
         log = _log_grid()
         on_log = np.isin(self.omega, log)
-        self._refined = self.omega[~on_log]
+        self.refined_omega = self.omega[~on_log]
         self._merge = np.empty(len(self.omega), int)
         self._merge[on_log] = np.searchsorted(log, self.omega[on_log])
-        self._merge[~on_log] = len(log) + np.arange(len(self._refined))
+        self._merge[~on_log] = len(log) + np.arange(len(self.refined_omega))
         self.open_modes = loop_modes(self.plant.A, self.plant, energy)
         self.open_bending = np.array([m.value for m in self.open_modes if m.kind == "bending"])
         self._open_bending_abs = np.abs(self.open_bending)
@@ -243,7 +255,7 @@ class LoopPoint:
                     is_bend[i] = True
                     bend_change = min(bend_change, zeta[i] - self._open_bending_damping[j])
         z_min = zeta[~is_bend].min() if (~is_bend).any() else 1.0
-        H = np.concatenate((cand.log_feedback, cand.controller.speed_feedback(self._refined)))
+        H = np.concatenate((cand.log_feedback, cand.refined_feedback(self)))
         gm, pm = sampled_margins(-H[self._merge] * self._tacho, self.omega)
         room = 1.0 + DESIGN_ROOM
         return float(min(z_min / (room * req.min_damping) - 1,

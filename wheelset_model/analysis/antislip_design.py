@@ -302,7 +302,8 @@ def design_antislip(model, slips, speeds, drive: DriveParameters = DriveParamete
     design_points : int
         Active grid points of a speed band the first round is tuned on (evenly picked).
     rounds : int
-        Tune–check rounds per band; each adds the failing points to the tuning set.
+        Tune–check rounds per band; each adds the failing points to the tuning set and tunes
+        again from the last round's optimum (three restarts in the first round, one after).
     max_evaluations : int
         Objective evaluations per restart of the direct search.
     bands : int
@@ -344,8 +345,9 @@ def _design_band(pool, active, band, model, req, design_points, rounds, max_eval
     if active:
         idx = np.unique(np.linspace(0, len(active) - 1, min(design_points, len(active))).astype(int))
         chosen = [active[i] for i in idx]
-        for n_round in range(1, rounds + 1):
-            controller = tune(pool, chosen, controller, req, max_evaluations)
+        for n_round in range(1, rounds + 1):  # a later round starts from an optimum: one run
+            controller = tune(pool, chosen, controller, req, max_evaluations,
+                              restarts=3 if n_round == 1 else 1)
             scores = sorted(zip(pool.scores(controller, req, active), active))
             failing = [i for s, i in scores if s < 0 and i not in chosen]
             if not failing:

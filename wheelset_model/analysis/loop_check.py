@@ -191,18 +191,17 @@ def sampled_margins(L: np.ndarray, omega: np.ndarray) -> tuple[float, float]:
     used inside the design loop, checked against :func:`margins`)."""
     re, im = L.real, L.imag
     sg = np.sign(im)
-    k = np.flatnonzero(sg[:-1] != sg[1:])
+    k = (sg[:-1] != sg[1:]).nonzero()[0]
     t = im[k] / (im[k] - im[k + 1])
     re_x = re[k] + t * (re[k + 1] - re[k])
-    g = 1.0 / np.abs(re_x[re_x < 0])
+    gm_db = np.abs(20 * np.log10(np.abs(re_x[re_x < 0]))).min(initial=np.inf)  # |20 lg 1/g|
     g0 = _dc_gain_margin(L)
     if g0 is not None:
-        g = np.append(g, g0)
+        gm_db = min(gm_db, abs(20 * np.log10(g0)))
     mag = np.abs(L)
     sg = np.sign(mag - 1)
-    k = np.flatnonzero(sg[:-1] != sg[1:])
+    k = (sg[:-1] != sg[1:]).nonzero()[0]
     t = (1 - mag[k]) / (mag[k + 1] - mag[k])
     z = L[k] + t * (L[k + 1] - L[k])
-    pms = np.abs(180.0 - np.abs(np.angle(z, deg=True)))
-    gm_db = np.abs(20 * np.log10(g)).min() if len(g) else np.inf
-    return float(gm_db), float(pms.min()) if len(pms) else np.inf
+    pms = np.abs(180.0 - np.abs(np.degrees(np.arctan2(z.imag, z.real))))
+    return float(gm_db), float(pms.min(initial=np.inf))

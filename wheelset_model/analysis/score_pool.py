@@ -20,8 +20,9 @@ from wheelset_model.errors import WheelsetError
 def _scores(points, indices, controller, req):
     if not indices:
         return []
-    cand = Candidate(controller, points[indices[0]].plant.radius)
-    return [points[i].score(cand, req) for i in indices]
+    mine = [points[i] for i in indices]
+    cand = Candidate(controller, mine[0].radius, mine)
+    return [p.score(cand, req) for p in mine]
 
 
 def _checks(points, jobs):
@@ -46,20 +47,23 @@ def _serve(conn, points):
 
 class ScorePool:
     """``points`` (:class:`~.antislip.LoopPoint`) scored and checked by index in ``workers``
-    local processes (1: in this process).  Use as a context manager."""
+    local processes: this one and ``workers − 1`` started here (1: this one alone).  Each
+    request's points are shared out by their cost (the reduced closed loop's size cubed, the
+    largest first to the least loaded process).  Use as a context manager."""
 
     def __init__(self, points, workers: int = 1):
         if not (isinstance(workers, int) and not isinstance(workers, bool) and workers >= 1):
             raise WheelsetError([f"workers = {workers!r}: must be an integer >= 1"], "executor")
         self.points = list(points)
         self.workers = int(workers)
+        self._cost = [float(p.reduced.A.shape[0] + 9) ** 3 for p in self.points]
         self._conns, self._procs = [], []
 
     def __enter__(self):
         if self.workers > 1:
             methods = multiprocessing.get_all_start_methods()
             ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-            for _ in range(self.workers):
+            for _ in range(self.workers - 1):
                 mine, theirs = ctx.Pipe()
                 proc = ctx.Process(target=_serve, args=(theirs, self.points), daemon=True)
                 proc.start()
@@ -80,28 +84,47 @@ class ScorePool:
                 proc.terminate()
         self._conns, self._procs = [], []
 
-    def _run(self, task: str, items: list, *args) -> list:
-        """``task`` over ``items`` split round-robin between the workers, in order."""
+    def _shares(self, indices: list[int]) -> list[list[int]]:
+        """Positions in ``indices`` per process, balanced by cost (deterministic)."""
+        n = len(self._conns) + 1
+        load, shares = [0.0] * n, [[] for _ in range(n)]
+        for pos in sorted(range(len(indices)), key=lambda q: -self._cost[indices[q]]):
+            k = load.index(min(load))
+            shares[k].append(pos)
+            load[k] += self._cost[indices[pos]]
+        return shares
+
+    def _run(self, task: str, items: list, indices: list[int], *args) -> list:
+        """``task`` over ``items`` (at the points ``indices``), shared out, results in order."""
         if not self._conns:
             return _TASKS[task](self.points, items, *args)
-        n = len(self._conns)
-        for k, conn in enumerate(self._conns):
-            conn.send((task, items[k::n], *args))
-        out, failed = [None] * len(items), None
-        for k, conn in enumerate(self._conns):  # every reply read, so the pipes stay in step
+        shares = self._shares(indices)
+        for conn, share in zip(self._conns, shares[1:]):
+            conn.send((task, [items[q] for q in share], *args))
+        replies, failed = [], None
+        try:
+            replies.append(_TASKS[task](self.points, [items[q] for q in shares[0]], *args))
+        except Exception as exc:
+            failed = exc
+        for conn in self._conns:  # every reply read, so the pipes stay in step
             ok, value = conn.recv()
-            if ok:
-                out[k::n] = value
-            elif failed is None:
+            replies.append(value if ok else None)
+            if not ok and failed is None:
                 failed = value
         if failed is not None:
             raise failed
+        out = [None] * len(items)
+        for share, values in zip(shares, replies):
+            for q, x in zip(share, values):
+                out[q] = x
         return out
 
     def scores(self, controller, req, indices) -> list[float]:
         """:meth:`~.antislip.LoopPoint.score` of ``controller`` at the points ``indices``."""
-        return self._run("scores", list(indices), controller, req)
+        indices = list(indices)
+        return self._run("scores", indices, indices, controller, req)
 
     def checks(self, jobs) -> list:
         """:meth:`~.antislip.LoopPoint.check` for each ``(index, controller or None)``."""
-        return self._run("checks", list(jobs))
+        jobs = list(jobs)
+        return self._run("checks", jobs, [i for i, _ in jobs])
