@@ -159,6 +159,14 @@ int wsn_eigenvalues(double *a, int n, double *wr, double *wi);
 int wsn_factorise(const wsn_model *md, wsn_work *w, double hs);
 /* In-place inverse of the column-major m x m a (the step's Gauss-Jordan elimination); piv: m;
  * col: unused (the multipliers stay in their columns).  0, or -1 when a is singular. */
+/* Dense kernels (wheelset_dense.c), column-major with columns of ld >= m rows:
+ * y = sum_j cols[:, j] x[j] over ncols columns (the first m rows); the same on columns padded
+ * to whole vectors (ld a multiple of WSN_VEC); a's in-place inverse, -1 where a pivot is 0. */
+void wsn_dense_colsum(const double *cols, size_t ld, const double *x, size_t ncols,
+                      double *restrict y, size_t m);
+void wsn_dense_colsum_padded(const double *cols, size_t ld, const double *x, size_t ncols,
+                             double *restrict y);
+int wsn_dense_invert(double *a, int *piv, size_t m, size_t ld);
 int wsn_invert(double *a, int *piv, size_t m, double *col);
 /* y = sum_j cols[:, j] x[j] (column-major, m rows, ncols columns) */
 void wsn_colsum(const double *cols, const double *x, size_t ncols, double *y, size_t m);
