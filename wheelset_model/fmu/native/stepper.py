@@ -32,8 +32,8 @@ from wheelset_model.fmu.native.fields import model_fields
 #: The library's file name, and its sources (the numerical core and the ctypes entry points).
 LIBRARY = "libwheelset_step.so"
 SOURCES = ("wheelset_core.c", "wheelset_dense.c", "wheelset_contact.c", "wheelset_visc.c",
-           "wheelset_eigen.c", "wheelset_poles.c", "wheelset_pairs.c", "wheelset_qep.c",
-           "wheelset_stepper.c")
+           "wheelset_eigen.c", "wheelset_poles.c", "wheelset_candidate.c", "wheelset_pairs.c",
+           "wheelset_qep.c", "wheelset_stepper.c")
 #: Largest substep of the Python FMU's fast discretisation [s] (1 ms: five substeps).
 MAX_SUBSTEP = 2.0e-4
 _CTYPES = {"int": ctypes.c_int, "double": ctypes.c_double}

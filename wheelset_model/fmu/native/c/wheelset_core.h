@@ -184,6 +184,9 @@ void wsn_candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c);
 void wsn_direct_update(const wsn_model *md, wsn_work *w, wsn_pole *c);
 void wsn_inverse_step(const wsn_model *md, const wsn_work *w, wsn_pole *c);
 void wsn_candidate_refine(const wsn_model *md, wsn_work *w, wsn_pole *c, int iterations);
+/* the same, ending early once the pole cannot be the largest real part (re + bound < lower) */
+void wsn_candidate_refine_below(const wsn_model *md, wsn_work *w, wsn_pole *c, int iterations,
+                                double lower);
 int wsn_reseed_candidate(const wsn_model *md, wsn_work *w, const wsn_pole *keep, wsn_pole *lost);
 /* dst <- the conjugate of src: value, vectors, products (Q has real coefficients) */
 void wsn_conjugate_candidate(const wsn_model *md, const wsn_pole *src, wsn_pole *dst);
