@@ -155,12 +155,12 @@ def test_campbell_tracks_by_shape_through_crossings(full_campbell):
     assert tr.values.shape == (27, 9)  # 8 modes asked, completed to whole pairs
     assert tr.kinds[2] == "torsion"
     # each branch keeps its shape from speed to speed: the lightly damped tracks (|Re| < Im
-    # at every speed) with MAC > 0.9 (smallest 0.938); the tracks that the track and the
-    # creep overdamp somewhere (1st and 4th vertical bending, torsion at low speed) change
-    # shape with speed, measured 0.859, 0.751, 0.978 ...
+    # at every speed) with MAC > 0.95 (smallest 0.960); the tracks that the creep overdamps
+    # somewhere (1st vertical bending on the track states, torsion at low speed) change
+    # shape with speed, measured 0.511 and 0.978
     light = np.all(np.abs(tr.values.real) < tr.values.imag, axis=0)
-    assert light.sum() == 6 and tr.mac_min[light].min() > 0.9
-    assert tr.mac_min[~light].min() > 0.7
+    assert light.sum() == 7 and tr.mac_min[light].min() > 0.95
+    assert tr.mac_min[~light].min() > 0.5
     # ... while branches cross: the order by frequency is not the same at both ends
     assert list(np.argsort(tr.values[0].imag)) != list(np.argsort(tr.values[-1].imag))
 
@@ -180,7 +180,7 @@ def test_campbell_loses_and_leaves_out_no_track(default_matrices, full_campbell)
         assert len(set(np.round(row, 9))) == len(row)  # one pole per track
         res = red.solve(OperatingPoint(0.009, kmh_to_ms(v)))
         for p in res.poles:
-            if p.kind != "rigid" and 2 * abs(p.real_hz) < p.imag_hz < 300:
+            if p.kind not in ("rigid", "track") and 2 * abs(p.real_hz) < p.imag_hz < 300:
                 assert np.min(np.abs(row - complex(p.real_hz, p.imag_hz))) < 1e-9, (v, p)
     # the torsion pole at 40 km/h, from the direct full-model solution, is on the torsion track
     k = tr.kinds.index("torsion")
@@ -188,7 +188,7 @@ def test_campbell_loses_and_leaves_out_no_track(default_matrices, full_campbell)
     at40 = torsion_pole(solve_poles(default_matrices, rail_preset("full"),
                                     OperatingPoint(0.009, V40)))
     assert tr.values[i40, k] == pytest.approx(complex(at40.real_hz, at40.imag_hz), rel=1e-6)
-    assert at40.imag_hz == pytest.approx(78.7, abs=0.05)
+    assert at40.imag_hz == pytest.approx(78.64, abs=0.01)
 
 
 def test_root_locus_torsion_crosses_zero(default_matrices):

@@ -107,14 +107,9 @@ def _mac(a, b):
     return abs(np.vdot(a, b)) ** 2 / (np.vdot(a, a).real * np.vdot(b, b).real)
 
 
-def test_wheelset_on_track_against_the_exact_track(default_matrices):
-    S = default_matrices
-    # the track reduction alone: no lateral creep (which overdamps the mode) and N = N0 (the
-    # exact reference below has no μ0·ΔN coupling either)
-    params = rail_preset("full", lateral=False, normal_load_coupling=False)
-    op = OperatingPoint(0.009, V40)
-    res = solve_poles(S, params, op)
-    p = [q for q in res.poles if q.kind == "bending" and q.plane == "vertical" and q.imag_hz > 1][0]
+def _exact_track_pole(S, params, op, start):
+    """The wheelset-on-track pole nearest ``start`` (a Pole) of the nonlinear eigenproblem
+    T(λ) = λ²M + λB + K + K_w(λ) at the wheels, K_w the closed form (Newton along the branch)."""
     terms = contact_terms(S, params, op)
     zero = (0.0,) * len(S.model.discs)
     M, B, K = AffineModel.from_matrices(S, params.longitudinal).system(
@@ -130,7 +125,7 @@ def test_wheelset_on_track_against_the_exact_track(default_matrices):
         k = int(np.argmax([_mac(shape, V[:, j]) for j in range(len(w))]))
         return w[k], V[:, k]
 
-    lam, shape = p.value, p.shape.ravel()
+    lam, shape = start.value, start.shape.ravel()
     for _ in range(20):  # Newton on det T(λ) = 0 along the branch
         mu, shape = branch(lam, shape)
         h = 1e-6 * abs(lam)
@@ -138,28 +133,61 @@ def test_wheelset_on_track_against_the_exact_track(default_matrices):
         lam -= step
         if abs(step) < 1e-10 * abs(lam):
             break
-    exact = lam / (2 * math.pi)
-    assert p.imag_hz == pytest.approx(59.40, abs=0.01) and exact.imag == pytest.approx(57.76, abs=0.01)
-    assert abs(p.imag_hz / exact.imag - 1) < 0.03  # measured 2.8 %: the reduction
-    assert p.real_hz < 0 and exact.real < 0
+    return lam / (2 * math.pi)
+
+
+def test_wheelset_on_track_against_the_exact_track(default_matrices):
+    """The first vertical bending on the track states against the exact track (nonlinear
+    eigenproblem): within 0.5 % in frequency and 5 % in decay; the old second-order point
+    form (k_R, b_R, m_R given: what this test keeps it for) was 2.8 % and 34 % off."""
+    S = default_matrices
+    # the track alone: no lateral creep (which overdamps the mode) and N = N0 (the exact
+    # reference has no μ0·ΔN coupling either)
+    params = rail_preset("full", lateral=False, normal_load_coupling=False)
+    op = OperatingPoint(0.009, V40)
+
+    def first_vertical(p):
+        return [q for q in solve_poles(S, p, op).poles
+                if q.kind == "bending" and q.plane == "vertical" and q.imag_hz > 1][0]
+
+    p = first_vertical(params)
+    exact = _exact_track_pole(S, params, op, p)
+    assert exact.imag == pytest.approx(57.76, abs=0.01) and exact.real == pytest.approx(-11.68, abs=0.01)
+    assert abs(p.imag_hz / exact.imag - 1) < 0.005
+    assert abs(p.real_hz / exact.real - 1) < 0.05
+    eq = equivalent_track(TRACK, contact_constants(S, params).hertz[0].stiffness)
+    old = first_vertical(params.replace(rail_stiffness=eq.stiffness, rail_damping=eq.damping,
+                                        rail_mass=eq.mass))
+    assert old.imag_hz == pytest.approx(59.40, abs=0.01)
+    assert abs(old.imag_hz / exact.imag - 1) > 0.025 and abs(old.real_hz / exact.real - 1) > 0.3
 
 
 def test_track_softens_the_wheel_support(default_matrices):
     """Rigid track (Hertz spring alone): lowest vertical oscillating pole 261 Hz; on the
-    ballasted track the wheel sees 61 MN/m instead of 1.46 GN/m."""
+    ballasted track (states) 214.5 Hz, the exact track's pole; statically the wheel sees
+    61 MN/m instead of 1.46 GN/m.  (The old second-order point form put this pole at
+    143.6 Hz: its −m_R ω² had turned the track into a mass at these frequencies.)"""
+    S = default_matrices
     op = OperatingPoint(0.009, V40)
 
     def lowest_vertical(params):
-        return min(q.imag_hz for q in solve_poles(default_matrices, params, op).poles
-                   if q.plane == "vertical" and q.imag_hz > abs(q.real_hz))
+        return min((q for q in solve_poles(S, params, op).poles if q.plane == "vertical"
+                    and q.kind != "track" and q.imag_hz > abs(q.real_hz)),
+                   key=lambda q: q.imag_hz)
 
     # the previous full model: rigid track and N = N0
     rigid = lowest_vertical(rail_preset("full", rigid_track=True, normal_load_coupling=False))
-    ballasted = lowest_vertical(rail_preset("full", normal_load_coupling=False))
-    assert rigid == pytest.approx(261.18, abs=0.01) and ballasted == pytest.approx(143.61, abs=0.01)
-    assert lowest_vertical(rail_preset("full")) == pytest.approx(143.70, abs=0.01)
-    c = contact_constants(default_matrices, rail_preset("full"))
-    assert c.rail_stiffness[0] == pytest.approx(6.07e7, rel=1e-3)
+    params = rail_preset("full", normal_load_coupling=False)
+    ballasted = lowest_vertical(params)
+    assert rigid.imag_hz == pytest.approx(261.18, abs=0.01)
+    assert ballasted.imag_hz == pytest.approx(214.50, abs=0.01)
+    exact = _exact_track_pole(S, params, op, ballasted)
+    assert abs(ballasted.imag_hz / exact.imag - 1) < 0.005
+    assert abs(ballasted.real_hz / exact.real - 1) < 0.05
+    assert lowest_vertical(rail_preset("full")).imag_hz == pytest.approx(214.57, abs=0.01)
+    c = contact_constants(S, rail_preset("full"))
+    assert c.rail_stiffness[0] == pytest.approx(c.hertz[0].stiffness)  # k_R: Hertz alone
+    assert c.tracks[0].wheel_stiffness([0.0])[0].real == pytest.approx(6.07e7, rel=1e-3)
 
 
 def test_paper_preset_ignores_the_track(default_matrices):

@@ -28,7 +28,8 @@ BENDING_MATCH = 0.1
 def energy_operators(model) -> dict:
     """Φᵀ·P_g·M·Φ per DOF group g of a :class:`~wheelset_model.rail.linear_model.LinearWheelsetModel`
     (P_g selects the group's DOFs): ``Re(ηᴴ G_g η)`` is the group's share of ``qᴴ M q``."""
-    Phi, M = model.basis, model.matrices.M
+    M = model.matrices.M
+    Phi = model.basis[:M.shape[0]]  # the wheelset's DOFs (a track under it has no group)
     local = np.arange(M.shape[0]) % NDOF
     return {g: Phi.T @ (np.isin(local, idx)[:, None] * M) @ Phi for g, idx in _GROUPS.items()}
 

@@ -102,15 +102,19 @@ class ModalResult:
 
 
 def separate_planes(M: np.ndarray, lam: np.ndarray, Q: np.ndarray, n_dof: int | None = None,
-                    tol: float = CLUSTER_TOLERANCE) -> np.ndarray:
+                    tol: float = CLUSTER_TOLERANCE, groups: int | None = None) -> np.ndarray:
     """Within each cluster of equal eigenvalues, rotate the eigenvectors so that each
     is, as far as possible, in one bending plane (a solver returns an arbitrary basis of
     a double root).  ``lam`` may be complex; ``Q`` holds eigenvectors as columns whose
-    first ``n_dof`` rows (default: all) are displacements.  Returns a new array.
+    first ``n_dof`` rows (default: all) are displacements; only the first ``groups`` of them
+    (default: all) are wheelset DOFs, the rest (a track under the wheels) move vertically.
+    Returns a new array.
     """
     n = M.shape[0] if n_dof is None else n_dof
     Q = Q.copy()
     vert = np.isin(np.arange(M.shape[0]) % NDOF, _GROUPS["vertical"])
+    if groups is not None:
+        vert[groups:] = True
     Mv = M[np.ix_(vert, vert)]
     rows = np.arange(Q.shape[0])
     disp = rows[(rows >= Q.shape[0] - n)] if Q.shape[0] != n else rows

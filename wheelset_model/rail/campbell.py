@@ -171,8 +171,8 @@ def rail_campbell(matrices: SystemMatrices, params, speeds, slip: float = 0.009,
         res = solve_poles(matrices, params, OperatingPoint(slip, float(x * r)))
         # oscillating poles only (Im >= |Re|, the paper's rows): at low speed the creep
         # damping f_ij/v makes some elastic branches strongly damped
-        ps = sorted((p for p in res.poles
-                     if p.imag_hz > RIGID_TOLERANCE_HZ and p.imag_hz >= abs(p.real_hz)),
+        ps = sorted((p for p in res.poles if p.kind != "track"
+                     and p.imag_hz > RIGID_TOLERANCE_HZ and p.imag_hz >= abs(p.real_hz)),
                     key=lambda p: p.imag_hz)[:count]
         M = matrices.M
         pts.append(CampbellPoint(float(rad_s_to_rpm(x)), tuple(float(p.imag_hz) for p in ps),

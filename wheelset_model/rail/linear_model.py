@@ -54,7 +54,8 @@ from wheelset_model.errors import WheelsetError
 from wheelset_model.axle.parameters import require_wheels
 from wheelset_model.rail.poles import stability_margin
 from wheelset_model.rail.terms import OperatingPoint, RailParameters, contact_constants, contact_terms
-from wheelset_model.rail.statespace import AffineModel, contact_dofs, first_order, ritz_basis
+from wheelset_model.rail.statespace import (contact_dofs, first_order, rail_basis, rail_model,
+                                           track_dofs)
 from wheelset_model.material.viscoelastic import Kernel, ViscoelasticMaterial
 from wheelset_model.material.modes import Freezing
 
@@ -155,11 +156,11 @@ class LinearWheelsetModel:
         self.matrices, self.params = matrices, params
         self.alpha, self.beta = float(alpha), float(beta)
         self.modes = modes
-        self.basis = Phi = ritz_basis(matrices, modes, wheel_dofs=contact_dofs(params))
-        self.reduced = AffineModel.from_matrices(matrices, params.longitudinal).project(Phi)
-        self.constants = contact_constants(matrices, params)
+        self.constants = c = contact_constants(matrices, params)
+        self.basis = Phi = rail_basis(matrices, modes, contact_dofs(params), c.tracks)
+        self.reduced = rail_model(matrices, params, c).project(Phi)
         mesh = matrices.mesh
-        n = matrices.n_dof
+        n = Phi.shape[0]
         self.m = m = Phi.shape[1]
         tnode = int(np.argmin(np.abs(mesh.x - torque_position)))
         self.torque_position = float(mesh.x[tnode])
@@ -176,6 +177,9 @@ class LinearWheelsetModel:
 
         self._disp = {"phiL": row(L_, 3), "phiR": row(R_, 3), "vL": row(L_, 1), "vR": row(R_, 1),
                       "wL": row(L_, 2), "wR": row(R_, 2)}
+        rail = track_dofs(matrices, c.tracks)  # the rail under each wheel (track states)
+        for key, r in zip(("yL", "yR"), rail or (None, None)):
+            self._disp[key] = Phi[r] if r is not None else np.zeros(Phi.shape[1])
         self.state_names = tuple([f"eta_dot_{k}" for k in range(m)] + [f"eta_{k}" for k in range(m)])
         self._rows = self._output_rows()
         self._D = np.zeros((len(OUTPUTS), len(INPUTS)))
@@ -212,11 +216,14 @@ class LinearWheelsetModel:
         return p.normal_load_coupling and p.vertical and p.longitudinal != "off"
 
     def normal_load_rows(self, terms) -> np.ndarray:
-        """``Cn`` with ΔN_i = Cn_i x = −k_R v_i − b_R v̇_i [N], the load change through the
-        track (eq 23 without the rail-inertia term, ``docs/rail.md``); rows: left, right."""
+        """``Cn`` with ΔN_i = Cn_i x [N], the load change through the contact: with the track
+        as states ΔN_i = −k_H (v_i − y_i) (y_i: the rail under the wheel), in the point form
+        −k_R v_i − b_R v̇_i (eq 23 without the rail-inertia term, ``docs/rail.md``); rows:
+        left, right."""
         d, Z = self._disp, np.zeros(self.m)
-        return np.array([-terms.kR[i] * np.r_[Z, d[k]] - terms.bR[i] * np.r_[d[k], Z]
-                         for i, k in enumerate(("vL", "vR"))])
+        rel = [d[v] - d[y] for v, y in (("vL", "yL"), ("vR", "yR"))]
+        return np.array([-terms.kR[i] * np.r_[Z, r] - terms.bR[i] * np.r_[r, Z]
+                         for i, r in enumerate(rel)])
 
     def _output_matrices(self, terms, op):
         rows = self._rows

@@ -194,7 +194,7 @@ class NonlinearWheelsetModel:
         M = self.linear.matrices.M
         R = np.zeros(M.shape[0])
         R[3::6] = 1.0
-        rho = self.linear.basis.T @ (M @ R)
+        rho = self.linear.basis[:M.shape[0]].T @ (M @ R)  # the wheelset's rows (no track)
         return rho, float(R @ M @ R)
 
     @property

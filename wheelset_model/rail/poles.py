@@ -13,7 +13,7 @@ from wheelset_model.axle.modal import RIGID_TOLERANCE_HZ, classify, energy_fract
 from wheelset_model import published as _published
 from wheelset_model.axle.parameters import require_wheels
 from wheelset_model.rail.terms import OperatingPoint, RailParameters, contact_constants, contact_terms
-from wheelset_model.rail.statespace import AffineModel, first_order
+from wheelset_model.rail.statespace import first_order, rail_model
 
 TWO_PI = 2.0 * np.pi
 
@@ -116,27 +116,72 @@ ZERO_POLE = 1e-5
 STABILITY_TOLERANCE = 1e-10
 
 
-def _pole_list(lam, vecs, M, K, n_dof):
+def track_participation(A: np.ndarray, n_axle: int):
+    """Eigen-decomposition of the state matrix ``A`` (states ``[q̇; q]``, the first ``n_axle``
+    coordinates the wheelset's, the rest the track's) and each pole's participation in the
+    track: Σ_track |l_j r_j| / Σ_all |l_j r_j| over its left and right eigenvectors [1]
+    (Pérez-Arriaga et al. 1982).  A pole of the track that only drives the wheelset (the
+    normal load's one-way coupling into torsion) participates in it with its own states,
+    however far its eigenvector moves the wheelset.
+
+    Returns
+    -------
+    lam, vecs, share : ndarray
+        Eigenvalues [1/s], right eigenvectors (columns), track participation per pole.
+    """
+    lam, left, vecs = sla.eig(A, left=True)
+    n = A.shape[0] // 2
+    p = np.abs(left.conj() * vecs)
+    track = np.r_[np.zeros(n_axle, bool), np.ones(n - n_axle, bool)]
+    share = p[np.r_[track, track]].sum(0) / p.sum(0)
+    return lam, vecs, share
+
+
+def _track_kinetic(M, q, na: int) -> float:
+    """Share of the track in the kinetic energy of the track and the wheelset's vertical
+    DOFs (v, ψ) of the mode shape ``q`` [1] (0 without track DOFs)."""
+    if q.size == na:
+        return 0.0
+    e = np.real(np.conj(q) * (M @ q))
+    vertical = np.isin(np.arange(na) % 6, (1, 5))
+    return float(e[na:].sum() / (e[na:].sum() + e[:na][vertical].sum()))
+
+
+def _pole_list(lam, vecs, M, K, n_dof, n_axle=None, share=None):
     """Classify the upper-half-plane poles and order them like the paper's Table 2: the free
     rotation λ = 0 and the oscillating poles (Im ≥ |Re|) by Im then |Re| (the paper's rows);
     then real rigid-body poles (the slip pole, not in the paper); then strongly damped
-    elastic poles (|Re| > Im, the paper lists none), by |λ|."""
+    elastic poles (|Re| > Im, the paper lists none), by |λ|; last the track's own poles
+    (kind ``track``: participation ``share`` in the track states above ½,
+    :func:`track_participation`, and more kinetic energy in the track than in the
+    wheelset's vertical motion), by |λ|.  The first ``n_axle`` DOFs are the wheelset's,
+    ``K`` its stiffness (n_axle × n_axle)."""
+    na = n_dof if n_axle is None else n_axle
     scale = max(np.abs(lam).max(), 1.0)
     keep = np.where(lam.imag >= -1e-9 * scale)[0]
     lam = lam[keep]
-    vecs = separate_planes(M, lam, vecs[:, keep], n_dof, tol=1e-7)
-    keep = range(len(lam))
+    vecs = separate_planes(M, lam, vecs[:, keep], n_dof, tol=1e-7, groups=na)
+    share = np.zeros(len(keep)) if share is None else share[keep]
     poles, keys = [], []
-    for k in keep:
-        q = vecs[n_dof:, k]
+    Ma = M[:na, :na]
+    for k in range(len(lam)):
+        q_all = vecs[n_dof:, k]
+        q = q_all[:na]
         l = lam[k]
-        fr = energy_fractions(M, q)
+        if share[k] > 0.5 and _track_kinetic(M, q_all, na) > 0.5:
+            im_hz = max(l.imag / TWO_PI, 0.0)
+            damping = -l.real / l.imag if l.imag > 0 else float(-np.sign(l.real))
+            keys.append((3, 0.0, abs(l)))
+            poles.append(Pole(l.real / TWO_PI, im_hz, float(damping), "track", "vertical",
+                              q.reshape(-1, 6)))
+            continue
+        fr = energy_fractions(Ma, q)
         im_hz = l.imag / TWO_PI
         oscillating = abs(im_hz) >= RIGID_TOLERANCE_HZ
         kind, plane = classify(fr, im_hz if oscillating else 0.0)
         if kind == "rigid":
             # a real pole of an elastic mode (overdamped) is not a rigid-body motion
-            ratio = np.real(np.vdot(q, K @ q)) / np.real(np.vdot(q, M @ q))
+            ratio = np.real(np.vdot(q, K @ q)) / np.real(np.vdot(q, Ma @ q))
             if ratio > (TWO_PI * RIGID_STRAIN_HZ) ** 2:
                 kind, plane = classify(fr, 1.0)
         if oscillating:
@@ -178,15 +223,15 @@ def solve_poles(matrices: SystemMatrices, params: RailParameters, op: OperatingP
     """
     params.check()
     require_wheels(matrices.model)
-    terms = contact_terms(matrices, params, op)
-    am = AffineModel.from_matrices(matrices, params.longitudinal)
-    M, B, K = am.system(terms, params, e_factor, g_factor)
-    lam, vecs = sla.eig(first_order(M, B, K))
+    constants = contact_constants(matrices, params)
+    terms = contact_terms(matrices, params, op, constants)
+    M, B, K = rail_model(matrices, params, constants).system(terms, params, e_factor, g_factor)
+    lam, vecs, share = track_participation(first_order(M, B, K), matrices.n_dof)
     mr, stable = stability_margin(lam)
     # kinds from the structure's strain energy (shaft and bearings), as in the reduced
     # model: contact terms (creep, the non-symmetric yaw stiffness) are not strain
     Ks = np.real(matrices.stiffness(e_factor, g_factor))
-    poles = _pole_list(lam, vecs, M, Ks, M.shape[0])
+    poles = _pole_list(lam, vecs, M, Ks, M.shape[0], matrices.n_dof, share)
     return PoleResult(tuple(poles), op, params.name, mr, stable, lam)
 
 
@@ -208,16 +253,16 @@ class ReducedRailModel:
     """
 
     def __init__(self, matrices: SystemMatrices, params: RailParameters, modes: int = 20):
-        from wheelset_model.rail.statespace import contact_dofs, ritz_basis
+        from wheelset_model.rail.statespace import contact_dofs, rail_basis
 
         params.check()
         require_wheels(matrices.model)
         self.matrices, self.params = matrices, params
-        full = AffineModel.from_matrices(matrices, params.longitudinal)
-        self.basis = ritz_basis(matrices, modes, wheel_dofs=contact_dofs(params))
+        self.constants = c = contact_constants(matrices, params)
+        full = rail_model(matrices, params, c)
+        self.basis = rail_basis(matrices, modes, contact_dofs(params), c.tracks)
         self.reduced = full.project(self.basis)
-        self.constants = contact_constants(matrices, params)
-        self._M_full = matrices.M
+        self._M_full = full.M
 
     def eigenvalues(self, op: OperatingPoint, e_factor=1.0, g_factor=1.0) -> np.ndarray:
         """All eigenvalues λ [1/s] of the reduced model at ``op``."""
@@ -235,11 +280,14 @@ class ReducedRailModel:
         """Poles at ``op`` with shapes mapped back to the full DOFs."""
         terms = contact_terms(self.matrices, self.params, op, self.constants)
         M, B, K = self.reduced.system(terms, self.params, e_factor, g_factor)
-        lam, vecs = sla.eig(first_order(M, B, K))
+        tracks = self.constants.tracks or ()
+        lam, vecs, share = track_participation(first_order(M, B, K),
+                                               M.shape[0] - sum(t.dof for t in tracks))
         m = M.shape[0]
         Phi = self.basis
         full_vecs = np.vstack([Phi @ vecs[:m], Phi @ vecs[m:]])
         Kfull = self.matrices.stiffness()
-        poles = _pole_list(lam, full_vecs, self._M_full, Kfull, Phi.shape[0])
+        poles = _pole_list(lam, full_vecs, self._M_full, Kfull, Phi.shape[0],
+                           self.matrices.n_dof, share)
         mr, stable = stability_margin(lam)
         return PoleResult(tuple(poles), op, self.params.name, mr, stable, lam)

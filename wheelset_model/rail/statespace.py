@@ -11,6 +11,13 @@ scalars as weights, one weight per wheel (``_i``) where the wheels may differ:
 
 plus the normal-load coupling μ0·(b_R, k_R)·P_N,i in B, K (non-symmetric).
 
+With the track as states (:mod:`~wheelset_model.rail.track_states`, the default) each wheel's
+reduced track is appended after the wheelset's DOFs: its mass and stiffness go into M and
+K_B, its damping into ``C_T`` (added to B), k_R is the Hertz spring alone and ``P_K,i``
+couples the wheel's v to the rail under it; ``P_N,i`` takes the load through that spring,
+ΔN = −k_H (v − y_rail).  Without track states (rigid track, or k_R, b_R, m_R given) the
+track DOFs are absent and ``C_T`` is zero.
+
 :class:`AffineModel` keeps those pieces (per-wheel pieces stacked, shape (wheels, n, n)),
 full or projected on a modal basis (:meth:`AffineModel.project`), so sweeps and the FMU
 rebuild a point cheaply.
@@ -25,7 +32,7 @@ import scipy.linalg as sla
 
 from wheelset_model.axle.assembly import SystemMatrices
 from wheelset_model.rail.terms import (ContactTerms, OperatingPoint, RailParameters,
-                                       adhesion_node_matrix, contact_terms,
+                                       adhesion_node_matrix, contact_constants, contact_terms,
                                        normal_load_node_matrix, rayleigh_damping,
                                        yaw_node_matrix)
 
@@ -61,16 +68,22 @@ class AffineModel:
     P_k22: np.ndarray
     P_k23: np.ndarray
     P_N: np.ndarray
+    C_T: np.ndarray
 
     @property
     def n(self) -> int:
         return self.M.shape[0]
 
     @classmethod
-    def from_matrices(cls, matrices: SystemMatrices, longitudinal: str = "eq28") -> "AffineModel":
+    def from_matrices(cls, matrices: SystemMatrices, longitudinal: str = "eq28",
+                      tracks: tuple | None = None) -> "AffineModel":
         """Split the assembled model; ``longitudinal`` as in :class:`RailParameters`.  Each
-        wheel's pieces use its own rolling radius."""
-        n = matrices.n_dof
+        wheel's pieces use its own rolling radius.  ``tracks``: one
+        :class:`~wheelset_model.rail.track_states.TrackRealisation` per wheel (disc order),
+        appended as DOFs (:func:`track_dofs`), or ``None``."""
+        na = matrices.n_dof
+        rail = track_dofs(matrices, tracks)
+        n = na + sum(t.dof for t in tracks) if tracks else na
         nodes = matrices.mesh.disc_nodes
         w = len(nodes)
         keys = _DAMPING_KEYS + _YAW_KEYS + ("M", "K", "N")
@@ -83,11 +96,24 @@ class AffineModel:
                                                            longitudinal=longitudinal)
             unit["k22"][i, sl, sl] += yaw_node_matrix(1.0, 0.0, d.wheel_radius)
             unit["k23"][i, sl, sl] += yaw_node_matrix(0.0, 1.0, d.wheel_radius)
-            unit["N"][i, sl, sl] += normal_load_node_matrix(d.wheel_radius, longitudinal)
-            unit["M"][i, 6 * node + 1, 6 * node + 1] += 1.0
-            unit["K"][i, 6 * node + 1, 6 * node + 1] += 1.0
-        return cls(M=matrices.M, M_s=matrices.M_shaft, K_E=matrices.K_E, K_G=matrices.K_G,
-                   K_B=matrices.K_B, G=matrices.G, Kd=matrices.Kd,
+            PN = normal_load_node_matrix(d.wheel_radius, longitudinal)
+            unit["N"][i, sl, sl] += PN
+            v = 6 * node + 1
+            unit["M"][i, v, v] += 1.0
+            unit["K"][i, v, v] += 1.0
+            if rail:  # the Hertz spring between the wheel and the rail under it
+                r = rail[i]
+                unit["K"][i, r, r] += 1.0
+                unit["K"][i, v, r] -= 1.0
+                unit["K"][i, r, v] -= 1.0
+                unit["N"][i, sl, r] -= PN[:, 1]
+        pad = lambda X: _padded(X, n)  # noqa: E731
+        M, K_B, C_T = pad(matrices.M), pad(matrices.K_B), np.zeros((n, n))
+        for t, r in zip(tracks or (), rail):
+            blk = slice(r, r + t.dof)
+            M[blk, blk], K_B[blk, blk], C_T[blk, blk] = t.M, t.K, t.C
+        return cls(M=M, M_s=pad(matrices.M_shaft), K_E=pad(matrices.K_E), K_G=pad(matrices.K_G),
+                   K_B=K_B, G=pad(matrices.G), Kd=pad(matrices.Kd), C_T=C_T,
                    **{f"P_{k}": unit[k] for k in keys})
 
     def project(self, basis: np.ndarray) -> "AffineModel":
@@ -124,11 +150,29 @@ class AffineModel:
                 X = self._sum("N", terms.mu0 * np.asarray(getattr(terms, name), float))
                 if X is not None:
                     B, K = (B + X, K) if coef == "B" else (B, K + X)
+        if self.C_T.any():
+            B = B + self.C_T
         if params.gyroscopic:
             B = B + terms.omega0 * self.G
         if params.spin_softening:
             K = K - terms.omega0**2 * self.Kd
         return M, B, K
+
+
+def _padded(X: np.ndarray, n: int) -> np.ndarray:
+    """``X`` in the top-left corner of an n × n zero matrix."""
+    out = np.zeros((n, n), X.dtype)
+    out[:X.shape[0], :X.shape[1]] = X
+    return out
+
+
+def track_dofs(matrices: SystemMatrices, tracks: tuple | None) -> tuple[int, ...]:
+    """Index of the rail DOF under each wheel (the first of its track's DOFs) after the
+    wheelset's ``6·nodes`` DOFs; ``()`` without track states."""
+    if not tracks:
+        return ()
+    starts = matrices.n_dof + np.cumsum([0] + [t.dof for t in tracks[:-1]])
+    return tuple(int(r) for r in starts)
 
 
 def first_order(M: np.ndarray, B: np.ndarray, K: np.ndarray) -> np.ndarray:
@@ -212,16 +256,34 @@ def ritz_basis(matrices: SystemMatrices, modes: int = 20, static: bool = True,
     return Bm @ V
 
 
+def rail_basis(matrices: SystemMatrices, modes: int, wheel_dofs: tuple[int, ...],
+               tracks: tuple | None) -> np.ndarray:
+    """:func:`ritz_basis` of the wheelset, and with track states each track's own undamped
+    modes (all of them: the realisation is already reduced), block-diagonal; M-orthonormal."""
+    Phi = ritz_basis(matrices, modes, wheel_dofs=wheel_dofs)
+    if not tracks:
+        return Phi
+    return sla.block_diag(Phi, *(sla.eigh(t.K, t.M)[1] for t in tracks))
+
+
+def rail_model(matrices: SystemMatrices, params: RailParameters, constants=None) -> AffineModel:
+    """The full-size :class:`AffineModel` of ``params`` (track states when the contact
+    constants have them, :func:`~wheelset_model.rail.terms.contact_constants`)."""
+    c = contact_constants(matrices, params) if constants is None else constants
+    return AffineModel.from_matrices(matrices, params.longitudinal, c.tracks)
+
+
 def second_order_system(matrices: SystemMatrices, params: RailParameters, op: OperatingPoint,
                         e_factor: complex = 1.0, g_factor: complex = 1.0):
-    """Matrices ``(M̄, B, K, terms)`` of eq 31 at ``op`` (full size).
+    """Matrices ``(M̄, B, K, terms)`` of eq 31 at ``op`` (full size, track DOFs after the
+    wheelset's when the track is carried as states).
 
-    ``B = B_ad + B_s (+ ω0 G)``, ``K = K_s + K_B + k_R (+ K_yaw) (− ω0² Kd)``; ``e_factor``,
-    ``g_factor`` are complex-modulus ratios E*/E, G*/G (eq 6); the Rayleigh term uses
-    the same complex shaft stiffness.
+    ``B = B_ad + B_s + C_T (+ ω0 G)``, ``K = K_s + K_B + k_R (+ K_yaw) (− ω0² Kd)``;
+    ``e_factor``, ``g_factor`` are complex-modulus ratios E*/E, G*/G (eq 6); the Rayleigh term
+    uses the same complex shaft stiffness.
     """
     params.check()
-    terms = contact_terms(matrices, params, op)
-    M, B, K = AffineModel.from_matrices(matrices, params.longitudinal).system(
-        terms, params, e_factor, g_factor)
+    constants = contact_constants(matrices, params)
+    terms = contact_terms(matrices, params, op, constants)
+    M, B, K = rail_model(matrices, params, constants).system(terms, params, e_factor, g_factor)
     return M, B, K, terms

@@ -242,9 +242,9 @@ CANDIDATE_SPAN = 10.0
 
 
 def _candidates(result: PoleResult, f_max: float = np.inf):
-    """Every non-rigid pole in the upper half-plane with |λ|/2π <= ``f_max`` [Hz],
-    overdamped ones included."""
-    ps = [p for p in result.poles if p.kind != "rigid" and p.imag_hz >= 0
+    """Every pole of the wheelset (neither rigid nor the track's own) in the upper half-plane
+    with |λ|/2π <= ``f_max`` [Hz], overdamped ones included."""
+    ps = [p for p in result.poles if p.kind not in ("rigid", "track") and p.imag_hz >= 0
           and abs(p.value) / (2 * np.pi) <= f_max]
     return ps, np.column_stack([p.shape.ravel() for p in ps])
 

@@ -27,6 +27,7 @@ from wheelset_model.axle.assembly import SystemMatrices
 from wheelset_model.rail.contact import CreepCoefficients, HertzContact, creep_coefficients, hertz_contact
 from wheelset_model.errors import Checked, WheelsetError
 from wheelset_model.rail.track import TrackParameters, equivalent_track
+from wheelset_model.rail.track_states import track_realisation
 from wheelset_model.units import KMH_PER_MS
 
 #: Lowest vehicle speed accepted [m/s] (1 km/h).  The creep damping b_ij = f_ij/v
@@ -105,14 +106,16 @@ class RailParameters(Checked):
         model is the linearisation of the nonlinear contact (``docs/nonlinear.md``).
         Acts with ``vertical`` and ``longitudinal``.
     track : TrackParameters or None
-        Ballasted track under each wheel, in series with the Hertz spring
-        (:mod:`wheelset_model.rail.track`); ``None`` takes the model file's ``[track]`` table,
-        or the default track when the file has none.
+        Ballasted track under each wheel, in series with the Hertz spring, carried as states
+        (:mod:`wheelset_model.rail.track_states`); ``None`` takes the model file's ``[track]``
+        table, or the default track when the file has none.
     rigid_track : bool
         No track: k_R is the Hertz contact stiffness alone, m_R = b_R = 0.
     rail_damping, rail_stiffness, rail_mass : float or None
-        b_R [N·s/m], k_R [N/m], m_R [kg] given directly (same for both wheels); ``None``
-        takes them from the track and the Hertz spring of each wheel.
+        b_R [N·s/m], k_R [N/m], m_R [kg] given directly (same for both wheels): eq 28's
+        point form instead of the track states, any left ``None`` from the track's
+        second-order expansion (:func:`~wheelset_model.rail.track.equivalent_track`).  All
+        ``None`` (default): the track as states.
     gyroscopic : bool
         ω0·G of eq 12.
     spin_softening : bool
@@ -279,13 +282,17 @@ class ContactTerms:
 class ContactConstants:
     """The operating-point independent contact quantities, per wheel (disc order): the Hertz
     ellipses, Kalker's f_ij (``None`` when the lateral terms are off) and the vertical
-    k_R [N/m], b_R [N·s/m], m_R [kg] (0 when the vertical terms are off)."""
+    k_R [N/m], b_R [N·s/m], m_R [kg] (0 when the vertical terms are off).  ``tracks``: the
+    track under each wheel as states (:mod:`~wheelset_model.rail.track_states`), with
+    k_R the Hertz spring between wheel and rail and b_R = m_R = 0; ``None`` for the point
+    forms (rigid track, or k_R, b_R, m_R given)."""
 
     hertz: tuple
     creep: tuple | None
     rail_stiffness: tuple
     rail_damping: tuple
     rail_mass: tuple
+    tracks: tuple | None = None
 
 
 def _track(matrices: SystemMatrices, params: RailParameters) -> TrackParameters | None:
@@ -298,8 +305,9 @@ def _track(matrices: SystemMatrices, params: RailParameters) -> TrackParameters 
 
 def contact_constants(matrices: SystemMatrices, params: RailParameters) -> ContactConstants:
     """Per wheel: the Hertz ellipse of its own rolling radius, Kalker's f_ij (given, or from
-    the ellipse) and the vertical k_R, b_R, m_R (given, or the track in series with the
-    linearised Hertz stiffness 1.5·N0/δ); sweeps compute them once."""
+    the ellipse) and the vertical terms: the track as states behind the linearised Hertz
+    spring k_H = 1.5·N0/δ, or the point form k_R, b_R, m_R (given; rigid track: k_H);
+    sweeps compute them once."""
     mat = matrices.model.material
     radii = [d.wheel_radius for d in matrices.model.discs]
     ellipses: dict[float, HertzContact] = {}
@@ -314,8 +322,16 @@ def contact_constants(matrices: SystemMatrices, params: RailParameters) -> Conta
                       else creep_coefficients(h, mat.G, mat.poisson) for h in hertz)
     n = len(radii)
     kR = bR = mR = (0.0,) * n
+    tracks = None
     if params.vertical:
         track = _track(matrices, params)
+        given = (params.rail_stiffness, params.rail_damping, params.rail_mass)
+        if track is not None and all(g is None for g in given):
+            tracks = tuple(track_realisation(track, float(h.stiffness)) for h in hertz)
+            return ContactConstants(hertz, creep, tuple(float(h.stiffness) for h in hertz),
+                                    (0.0,) * n, (0.0,) * n, tracks)
+        # the point forms: the Hertz spring alone (rigid track), or eq 28's k_R, b_R, m_R
+        # given, any left out from the track's second-order expansion (docs/rail.md)
         eq = [equivalent_track(track, h.stiffness) if track is not None else None for h in hertz]
         kR = tuple(float(h.stiffness if e is None else e.stiffness) for h, e in zip(hertz, eq))
         bR = tuple(0.0 if e is None else float(e.damping) for e in eq)
