@@ -1,5 +1,5 @@
 """CLI commands of the wheelset–rail model: poles, stability-map, critical-slip,
-campbell, figure adhesion.  Registered by :mod:`wheelset_model.cli.main`."""
+campbell, track-receptance, figure adhesion.  Registered by :mod:`wheelset_model.cli.main`."""
 
 from __future__ import annotations
 
@@ -139,6 +139,54 @@ def figure_adhesion(args, out) -> dict:
     return write_adhesion_figure(out)
 
 
+def track_receptance(args) -> dict:
+    """The ``track-receptance`` JSON: receptance at the wheel [m/N], 1/K_w(iω), of the exact
+    track and of its realisation (the left wheel's Hertz spring), side by side."""
+    from wheelset_model.rail.terms import contact_constants
+
+    params = rail_params(args)
+    freqs = np.asarray(args.freqs_hz if args.freqs_hz else np.geomspace(1.0, 500.0, 100), float)
+    bad = [f"--freqs-hz {float(f)!r}: must be a finite frequency > 0 Hz" for f in freqs
+           if not (np.isfinite(f) and f > 0)]
+    if params.rigid_track or not params.vertical:
+        bad.append("--rigid-track: there is no track to show (drop the flag)")
+    if bad:
+        raise WheelsetError(bad, "track receptance")
+    from wheelset_model.rail.terms import track_of
+    from wheelset_model.rail.track_states import exact_track_stiffness, in_series
+
+    matrices = rail_matrices(args)
+    c = contact_constants(matrices, params)
+    real = c.tracks[0]
+    track = track_of(matrices, params)
+    exact = 1.0 / in_series(real.hertz_stiffness, exact_track_stiffness(track, freqs))
+    model = 1.0 / real.wheel_stiffness(freqs)
+    return {"frequencies_hz": freqs.tolist(),
+            "exact": [[z.real, z.imag] for z in exact],
+            "model": [[z.real, z.imag] for z in model],
+            "max_relative_error": float(np.max(np.abs(model - exact) / np.abs(exact))),
+            "states": real.states, "states_per_wheelset": 2 * sum(t.dof for t in c.tracks),
+            "hertz_stiffness_n_m": real.hertz_stiffness,
+            "band_max_relative_error": real.max_relative_error}
+
+
+def cmd_track_receptance(args) -> int:
+    out = track_receptance(args)
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print("Receptance at the wheel 1/K_w [m/N]: exact track and its realisation as states "
+          f"({out['states']} states per wheel, k_H = {out['hertz_stiffness_n_m']:.4g} N/m)")
+    print(f"{'f [Hz]':>9}  {'|exact|':>11}  {'phase':>7}  {'|model|':>11}  {'phase':>7}  {'error':>8}")
+    for f, a, b in zip(out["frequencies_hz"], out["exact"], out["model"]):
+        za, zb = complex(*a), complex(*b)
+        print(f"{f:9.3f}  {abs(za):11.4e}  {np.degrees(np.angle(za)):7.2f}  {abs(zb):11.4e}  "
+              f"{np.degrees(np.angle(zb)):7.2f}  {abs(zb - za) / abs(za):8.2e}")
+    print(f"max relative error: {out['max_relative_error']:.3e} here, "
+          f"{out['band_max_relative_error']:.3e} on 1-500 Hz")
+    return 0
+
+
 #: ``--track-*`` flags: field -> (metavar, help) in SI units, as in the model file's [track]
 def register(sub, common) -> dict:
     """Add the rail commands to the ``wheelset`` parser; return the extra figures."""
@@ -193,6 +241,15 @@ def register(sub, common) -> dict:
                             help="wheel spin speeds [rev/min]: print frequencies and whirl per "
                             "speed (JSON: {\"points\": [...]}) instead of tracking poles over "
                             "--speed-range-kmh; on the rail v = spin x mean rolling radius")
+    p = sub.add_parser("track-receptance",
+                       help="receptance at the wheel: the exact track and its states side by side")
+    common(p)
+    p.add_argument("--N0", type=float, metavar="N", help="wheel load N0 [N] (sets the Hertz "
+                   "spring; default 1e5)")
+    track_options(p)
+    p.add_argument("--freqs-hz", nargs="+", type=float, metavar="F",
+                   help="frequencies [Hz] (default 100 log-spaced on 1-500 Hz)")
+    p.set_defaults(func=cmd_track_receptance, preset="full")
     return {"adhesion": figure_adhesion}
 
 

@@ -295,7 +295,9 @@ class ContactConstants:
     tracks: tuple | None = None
 
 
-def _track(matrices: SystemMatrices, params: RailParameters) -> TrackParameters | None:
+def track_of(matrices: SystemMatrices, params: RailParameters) -> TrackParameters | None:
+    """The track under the wheels: ``params.track``, else the model file's, else the default;
+    ``None`` on a rigid track."""
     if params.rigid_track:
         return None
     if params.track is not None:
@@ -324,7 +326,7 @@ def contact_constants(matrices: SystemMatrices, params: RailParameters) -> Conta
     kR = bR = mR = (0.0,) * n
     tracks = None
     if params.vertical:
-        track = _track(matrices, params)
+        track = track_of(matrices, params)
         given = (params.rail_stiffness, params.rail_damping, params.rail_mass)
         if track is not None and all(g is None for g in given):
             tracks = tuple(track_realisation(track, float(h.stiffness)) for h in hertz)
