@@ -14,8 +14,9 @@ and on its φ with the lever −r (eq 25); with ``longitudinal = "torsion"`` (pa
 the b11 term, ``A0 = A − b11·B_c·C_c``, so the linearisation of this model about x = 0 is
 the linear model *exactly* (also for a viscoelastic shaft, whose realisation is kept).
 With the vertical terms and ``normal_load_coupling`` (``full``) the wheel force is
-N_i·μ(s_i, v) − N0·μ0 with the actual normal load N_i = N0 − k_R v_i − b_R v̇_i (eq 23, the
-load through the track), whose linearisation is the linear model's μ0·ΔN term; otherwise
+N_i·μ(s_i, v) − N0·μ0 with the actual normal load N_i = N0 + ΔN_i (eq 23: through the Hertz
+spring to the rail under the wheel, ΔN_i = −k_H (v_i − y_i), with the track as states;
+−k_R v_i − b_R v̇_i in the point form), whose linearisation is the linear model's μ0·ΔN term; otherwise
 N_i = N0 (eq 27's assumption, paper preset).  The lateral/vertical contact terms stay linear.
 
 Integrator: ETD2RK (Cox & Matthews 2002), an exponential Runge–Kutta method of order 2.
