@@ -17,7 +17,8 @@ from scipy.linalg.lapack import dgeev
 from wheelset_model.units import ms_to_kmh
 from wheelset_model.analysis.drive_loop import AntiSlipController, DriveParameters, LoopPlant
 from wheelset_model.analysis.loop_check import (damping_ratio, exact_margins, loop_frequencies,
-                                                loop_modes, loop_response, match_bending,
+                                                PASSIVE_KINDS, loop_modes, loop_response,
+                                                match_bending,
                                                 sampled_margins)
 from wheelset_model.analysis.loop_reduction import reduce_plant
 
@@ -175,7 +176,8 @@ class LoopPoint:
         self._merge[on_log] = np.searchsorted(log, self.omega[on_log])
         self._merge[~on_log] = len(log) + np.arange(len(self.refined_omega))
         self.open_modes = loop_modes(self.plant.A, self.plant, energy)
-        self.open_bending = np.array([m.value for m in self.open_modes if m.kind == "bending"])
+        self.open_bending = np.array([m.value for m in self.open_modes
+                                      if m.kind in PASSIVE_KINDS])
         self._open_bending_abs = np.abs(self.open_bending)
         self._open_bending_damping = damping_ratio(self.open_bending).tolist()
 
@@ -200,8 +202,9 @@ class LoopPoint:
                              self.plant.frequency_response(omega, self.residues))
 
     def open_loop_damping(self) -> float:
-        """Smallest ζ of the open loop's non-bending modes [1]."""
-        return min((m.damping for m in self.open_modes if m.kind != "bending"), default=1.0)
+        """Smallest ζ of the open loop's modes other than bending and track [1]."""
+        return min((m.damping for m in self.open_modes if m.kind not in PASSIVE_KINDS),
+                   default=1.0)
 
     def check(self, controller: AntiSlipController | None) -> PointResult:
         """Full check: mode kinds from eigenvectors, margins at the exact crossings of the

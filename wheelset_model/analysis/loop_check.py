@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 from scipy.optimize import linear_sum_assignment
 
 from wheelset_model.axle.modal import _GROUPS, NDOF, classify
@@ -27,11 +28,17 @@ BENDING_MATCH = 0.1
 
 def energy_operators(model) -> dict:
     """Φᵀ·P_g·M·Φ per DOF group g of a :class:`~wheelset_model.rail.linear_model.LinearWheelsetModel`
-    (P_g selects the group's DOFs): ``Re(ηᴴ G_g η)`` is the group's share of ``qᴴ M q``."""
-    M = model.matrices.M
-    Phi = model.basis[:M.shape[0]]  # the wheelset's DOFs (a track under it has no group)
+    (P_g selects the group's DOFs): ``Re(ηᴴ G_g η)`` is the group's share of ``qᴴ M q``.  With
+    the track as states a group ``track`` holds its DOFs (after the wheelset's)."""
+    na = model.matrices.n_dof
+    Phi, M = model.basis, model.full_mass
     local = np.arange(M.shape[0]) % NDOF
-    return {g: Phi.T @ (np.isin(local, idx)[:, None] * M) @ Phi for g, idx in _GROUPS.items()}
+    axle = np.arange(M.shape[0]) < na
+    ops = {g: Phi.T @ ((np.isin(local, idx) & axle)[:, None] * M) @ Phi
+           for g, idx in _GROUPS.items()}
+    if M.shape[0] > na:
+        ops["track"] = Phi.T @ ((~axle)[:, None] * M) @ Phi
+    return ops
 
 
 def damping_ratio(lam) -> np.ndarray:
@@ -75,13 +82,29 @@ def loop_modes(A: np.ndarray, plant: LoopPlant, energy: dict) -> list[LoopMode]:
 def classified_modes(A: np.ndarray, m: int, energy: dict,
                      motor_inertia: float = 0.0) -> list[LoopMode]:
     """Modes of ``A`` whose first 2m states are the wheelset's ``[η̇; η]`` (then, with
-    ``motor_inertia`` [kg·m²] > 0, the motor speed), classified by kinetic energy."""
-    lam, V = np.linalg.eig(A)
+    ``motor_inertia`` [kg·m²] > 0, the motor speed), classified by kinetic energy; with an
+    ``energy["track"]`` operator, a mode that lives in the track states (participation above
+    ½, more kinetic energy in the track than in the wheelset's vertical DOFs) is ``track``,
+    as in :func:`~wheelset_model.rail.poles.track_participation`."""
+    track = energy.get("track")
+    if track is None:
+        lam, V = np.linalg.eig(A)
+    else:
+        lam, left, V = sla.eig(A, left=True)
+        coords = np.abs(np.diag(track)) > 0
+        states = np.zeros(A.shape[0], bool)
+        states[:2 * m] = np.r_[coords, coords]
+        p = np.abs(left.conj() * V)
+        share = p[states].sum(0) / p.sum(0)
     keep = (lam.imag >= -1e-9) & (np.abs(lam) > ZERO_POLE) & (np.abs(lam) < TWO_PI * BAND_HZ)
     out = []
     for k in np.nonzero(keep)[0]:
         eta = V[m:2 * m, k]
         e = {g: float(np.real(np.conj(eta) @ G @ eta)) for g, G in energy.items()}
+        e_track = e.pop("track", 0.0)
+        if track is not None and share[k] > 0.5 and e_track > e["vertical"]:
+            out.append(LoopMode(complex(lam[k]), "track", "vertical"))
+            continue
         if motor_inertia:
             e["torsion"] += motor_inertia * abs(V[2 * m, k]) ** 2 / abs(lam[k]) ** 2
         total = sum(e.values()) or 1.0
@@ -90,12 +113,17 @@ def classified_modes(A: np.ndarray, m: int, energy: dict,
     return sorted(out, key=lambda md: abs(md.value))
 
 
+#: Mode kinds the controller must leave alone (their damping must not drop), not raise to the
+#: torsion requirement: the bending modes and the track's own poles.
+PASSIVE_KINDS = ("bending", "track")
+
+
 def match_bending(closed: list[LoopMode], open_: list[LoopMode]):
-    """Pairs (closed, open) of bending modes (nearest by |Δλ|, one to one, within
-    :data:`BENDING_MATCH`) and the closed-loop modes that have to meet the damping
-    requirement (all others)."""
-    cb = [md for md in closed if md.kind == "bending"]
-    ob = [md for md in open_ if md.kind == "bending"]
+    """Pairs (closed, open) of bending and track modes (:data:`PASSIVE_KINDS`; nearest by
+    |Δλ|, one to one, within :data:`BENDING_MATCH`) and the closed-loop modes that have to
+    meet the damping requirement (all others)."""
+    cb = [md for md in closed if md.kind in PASSIVE_KINDS]
+    ob = [md for md in open_ if md.kind in PASSIVE_KINDS]
     pairs = []
     if cb and ob:
         cost = np.abs(np.array([c.value for c in cb])[:, None] - np.array([o.value for o in ob]))

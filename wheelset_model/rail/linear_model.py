@@ -158,7 +158,9 @@ class LinearWheelsetModel:
         self.modes = modes
         self.constants = c = contact_constants(matrices, params)
         self.basis = Phi = rail_basis(matrices, modes, contact_dofs(params), c.tracks)
-        self.reduced = rail_model(matrices, params, c).project(Phi)
+        full = rail_model(matrices, params, c)
+        self.full_mass = full.M  # wheelset and track DOFs [kg, kg·m²]
+        self.reduced = full.project(Phi)
         mesh = matrices.mesh
         n = Phi.shape[0]
         self.m = m = Phi.shape[1]

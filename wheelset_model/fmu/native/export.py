@@ -55,7 +55,7 @@ PLATFORMS = {2: ("linux64", "win64"), 3: ("x86_64-linux", "x86_64-windows")}
 #: File name of the FMU of each FMI version.
 FMU_NAMES = {2: f"{MODEL_IDENTIFIER}.fmu", 3: f"{MODEL_IDENTIFIER}-fmi3.fmu"}
 #: Most poles the runtime tracks (WSN_MAX_CANDIDATES in wheelset_core.h).
-MAX_CANDIDATES = 32
+MAX_CANDIDATES = 64
 CFLAGS = ("-std=c99", "-O3", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror")
 
 

@@ -78,7 +78,7 @@ typedef struct {
     double freezing_frequency;     /* [rad/s] (messages) */
 } wsn_model;
 
-#define WSN_MAX_CANDIDATES 32 /* poles tracked for max_pole_real */
+#define WSN_MAX_CANDIDATES 64 /* poles tracked for max_pole_real */
 #define WSN_VISC_SCRATCH 20    /* complex m-vectors of scratch for wheelset_visc.c */
 
 /* A tracked pole: value, right and left vectors of the quadratic eigenproblem, and the
