@@ -51,13 +51,15 @@ def test_coupling_shift_is_first_order_in_the_step(loop):
 
 def test_era_returns_the_discrete_poles_of_a_discrete_record(loop):
     """A free response of the discrete model (3 outputs, 2.5e-5 s): ERA at the order of the
-    Hankel singular values gives back its poles; a truncated order does not."""
+    Hankel singular values gives back its poles; a truncated order does not.  The record is
+    0.12 s long: with the track as states the model has 44 more states, and from 0.08 s the
+    slip pole came out 1.1e-6 off."""
     ws, r, pred = loop
     h = 2.5e-5
     F, G, H = cosim_discrete_model(ws, None, DriveParameters(), V, r, h)
     x = np.zeros(len(F))
     ys = []
-    for k in range(int(round(0.09 / h))):
+    for k in range(int(round(0.13 / h))):
         x = F @ x + G[:, 0] * (0.2 if k < 200 else 0.0)
         ys.append(H @ x)
     ys = np.array(ys)
@@ -65,7 +67,7 @@ def test_era_returns_the_discrete_poles_of_a_discrete_record(loop):
                       {"wheelset.slip_left": S0 + ys[:, 0], "wheelset.wheel_twist": ys[:, 1],
                        "drive.torque": ys[:, 2]})
     discrete, _ = compare_poles(pred, discrete_poles(F, h))
-    ident, _ = compare_poles(discrete, identify_poles(rec, S0, 5e-3))
+    ident, _ = compare_poles(discrete, identify_poles(rec, S0, 5e-3, duration=0.12))
     assert np.all(np.abs(ident - discrete) < 1e-6 * np.abs(discrete))
     assert hankel_order(np.array([1.0, 1e-3, 1e-10, 1e-13, 1e-14])) == 6
 
