@@ -353,8 +353,13 @@ def test_fmu_poles_on_the_native_fmu_give_the_direct_poles(fmu):
     from wheelset_model.analysis.identification import compare_fmu_poles
     from wheelset_model.errors import WheelsetError
 
+    # within the native FMU's accuracy (1e-5, docs/fmu.md): its one-step map is the order-5
+    # rational step, 2.8e-6 off at the 214.6 Hz vertical mode on the track (|λ|·h_s = 0.36),
+    # below 1e-6 under 200 Hz
     cmp = compare_fmu_poles(fmu, {"s0": 0.009, "v": 40 / 3.6, "preset": "full"})
-    assert len(cmp.direct) >= 6 and cmp.max_relative_error <= 1e-6, cmp.table()
+    assert len(cmp.direct) >= 6 and cmp.max_relative_error <= 1e-5, cmp.table()
+    low = np.abs(cmp.direct) < 2 * np.pi * 200
+    assert low.sum() >= 6 and cmp.relative_errors[low].max() <= 1e-6
     with pytest.raises(WheelsetError, match="built with preset = 'full'"):
         compare_fmu_poles(fmu, {"s0": 0.009, "v": 40 / 3.6, "preset": "paper"})
 
@@ -369,7 +374,8 @@ def test_serialised_state_layout_is_read_and_written_from_python(fmu, tmp_path):
     blob = bytes(f.f.serializeFMUstate(st))
     d = decode_state(blob)
     assert d["s0"] == 0.0105 and d["torque_excitation"] == 300.0
-    assert d["time"] == pytest.approx(7e-3, abs=1e-15) and d["x"].size == 68
+    assert d["time"] == pytest.approx(7e-3, abs=1e-15) and d["x"].size == 112  # 68 + 44 track
+    assert d["cache_h"] == 1e-3 and 0 < d["cache_cols"] <= 112 + 3  # the held-input map's progress
     assert encode_state(d) == blob
     d["x"][0] += 1e-6  # a state changed from Python is taken by the FMU
     st2 = f.f.deSerializeFMUstate(encode_state(d))

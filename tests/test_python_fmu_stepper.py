@@ -2,10 +2,8 @@
 against exact zero-order hold on whole runs with s0 and v changing at every step, across the
 adhesion peak, at 1 and 0.1 ms; its set-up, fallback, errors and state.
 
-"Within 1e-5 of each output's peak", the native FMU's requirement (``docs/fmu.md``,
-``tests/test_native_agreement.py``): the four wheel-centre displacements share one scale, and
-every run excites every output (torque and vertical forces).  Measured: at most 1.22e-6 (full,
-1 ms, with the track states; 5e-7 before them), ``paper`` below 3.5e-7.
+"Within 1e-6 of each output's peak" as in ``tests/test_native_agreement.py``: the four wheel-centre
+displacements share one scale, and every run excites every output (torque and vertical forces).
 """
 
 from __future__ import annotations
@@ -59,9 +57,9 @@ def test_fast_through_the_c_core_equals_exact(preset, h, case):
     peaks = np.abs(ye[:, :-1]).max(axis=0)
     peaks[5:9] = peaks[5:9].max()
     err = np.abs(yf[:, :-1] - ye[:, :-1]).max(axis=0) / peaks
-    assert err.max() <= 1e-5, dict(zip(OUTPUTS, err))
+    assert err.max() <= 1e-6, dict(zip(OUTPUTS, err))
     assert err.max() > 0  # another integrator: not the same numbers by accident
-    assert np.abs(yf[:, -1] - ye[:, -1]).max() <= 1e-5  # max_pole_real [1/s]
+    assert np.abs(yf[:, -1] - ye[:, -1]).max() <= 1e-6  # max_pole_real [1/s]
     assert sf == se
     if case == "peak":
         assert True in se and False in se

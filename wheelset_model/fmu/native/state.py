@@ -1,9 +1,12 @@
 """The native FMU's serialised state (``fmi2SerializeFMUstate``), read and written from Python.
 
 Layout (little-endian, the C struct ``State`` of ``c/wheelset_instance.h`` on x86-64): the magic
-``WSN1``, the reduced size m (uint32), then time, s0, v, A, the three excitations and ρ_ad
-(float64), the contact model (int32, 0 = linear) and 4 bytes of padding, then the state
-vector (2m float64).  The FMU checks every state it is given (``docs/fmu.md``).
+``WSN2``, the reduced size m (uint32), then time, s0, v, A, the three excitations and ρ_ad
+(float64), the contact model (int32, 0 = linear) and 4 bytes of padding, the held-input step
+map's progress — its step h [s] (float64, 0: none) and the columns formed (uint32) and 4 zero
+bytes — then the state vector (2m float64).  The step map's progress makes the steps after a
+restore bit-identical to the run's own.  The FMU checks every state it is given
+(``docs/fmu.md``).
 """
 
 from __future__ import annotations
@@ -13,8 +16,8 @@ import struct
 
 import numpy as np
 
-MAGIC = 0x314E5357  # "WSN1"
-_HEAD = struct.Struct("<II8di4x")
+MAGIC = 0x324E5357  # "WSN2"
+_HEAD = struct.Struct("<II8di4xdII")
 FIELDS = ("time", "s0", "v", "A", "torque_excitation", "vertical_force_left",
           "vertical_force_right", "rho_ad")
 
@@ -24,7 +27,8 @@ def is_native_state(data: bytes) -> bool:
 
 
 def decode_state(data: bytes) -> dict:
-    """``{"time", "s0", …, "rho_ad", "nonlinear", "x"}`` from serialised bytes.
+    """``{"time", "s0", …, "rho_ad", "nonlinear", "cache_h", "cache_cols", "x"}`` from
+    serialised bytes.
 
     Raises
     ------
@@ -37,7 +41,7 @@ def decode_state(data: bytes) -> dict:
     magic, m, *vals = _HEAD.unpack_from(data)
     if len(data) != _HEAD.size + 16 * m:
         raise ValueError(f"state of {len(data)} bytes: m = {m} needs {_HEAD.size + 16 * m}")
-    out = dict(zip(FIELDS, vals[:8]), nonlinear=vals[8])
+    out = dict(zip(FIELDS, vals[:8]), nonlinear=vals[8], cache_h=vals[9], cache_cols=vals[10])
     out["x"] = np.frombuffer(data, "<f8", count=2 * m, offset=_HEAD.size).copy()
     return out
 
@@ -46,7 +50,8 @@ def encode_state(state: dict) -> bytes:
     """Inverse of :func:`decode_state`."""
     x = np.asarray(state["x"], "<f8")
     head = _HEAD.pack(MAGIC, x.size // 2, *(float(state[k]) for k in FIELDS),
-                      int(state["nonlinear"]))
+                      int(state["nonlinear"]), float(state.get("cache_h", 0.0)),
+                      int(state.get("cache_cols", 0)), 0)
     return head + x.tobytes()
 
 

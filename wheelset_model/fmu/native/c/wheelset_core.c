@@ -339,11 +339,51 @@ static void map_column(const wsn_model *md, wsn_work *w, size_t j, int N, double
     step_map(md, w, col, fu, N, hs);
 }
 
+/* Substeps of a step h [s] (at most md->max_substep each). */
+static int substeps(const wsn_model *md, double h)
+{
+    double Nf = ceil(h / md->max_substep * (1.0 - 1e-12));
+    return Nf < 1.0 ? 1 : (int)Nf;
+}
+
+size_t wsn_cache_progress(const wsn_work *w, double *h)
+{
+    int have = w->cache_serial == w->serial && w->cache_h > 0.0;
+    *h = have ? w->cache_h : 0.0;
+    return have ? w->cache_cols : 0;
+}
+
+int wsn_cache_restore(const wsn_model *md, wsn_work *w, double h, size_t cols)
+{
+    size_t n = 2 * (size_t)md->m, total = n + WSN_INPUTS;
+    if (!(h > 0.0)) { /* the run had no map of this model: the next steps start one */
+        w->cache_h = 0.0;
+        w->cache_cols = 0;
+        return 0;
+    }
+    int N = substeps(md, h);
+    double hs = h / N;
+    if (!(w->cache_serial == w->serial && w->cache_h == h)) {
+        w->cache_serial = w->serial;
+        w->cache_h = h;
+        w->cache_cols = 0;
+    }
+    cols = cols < total ? cols : total;
+    if (w->cache_cols >= cols) { /* the columns beyond are the same numbers, formed later */
+        w->cache_cols = cols;
+        return 0;
+    }
+    if (w->h_lu != hs && wsn_factorise(md, w, hs) != 0)
+        return -1;
+    for (; w->cache_cols < cols; w->cache_cols++)
+        map_column(md, w, w->cache_cols, N, hs, w->phi + w->cache_cols * n);
+    return 0;
+}
+
 int wsn_step(const wsn_model *md, wsn_work *w, double *x, const double *u, double h)
 {
     size_t m = (size_t)md->m, n = 2 * m, cols = n + WSN_INPUTS;
-    double Nf = ceil(h / md->max_substep * (1.0 - 1e-12));
-    int N = Nf < 1.0 ? 1 : (int)Nf;
+    int N = substeps(md, h);
     double hs = h / N, *y = w->t3;
     int same = w->cache_serial == w->serial && w->cache_h == h;
     if (same && w->cache_cols == cols) { /* inputs held: x <- Phi x + Gamma u */

@@ -143,6 +143,10 @@ int wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rh
  * poles into w->max_real, w->radius, w->stable.  0, or -1 when an iteration fails. */
 int wsn_realise(const wsn_model *md, wsn_work *w);
 int wsn_step(const wsn_model *md, wsn_work *w, double *x, const double *u, double h);
+/* The held-input step map's progress (columns formed; *h its step [s], 0: none of this model),
+ * and its restoration to that progress after a state restore (same numbers, same path). */
+size_t wsn_cache_progress(const wsn_work *w, double *h);
+int wsn_cache_restore(const wsn_model *md, wsn_work *w, double h, size_t cols);
 /* Failure of a nonlinear step: slips and time of the substep where |s| >= 1 (or a non-finite
  * state) was met. */
 typedef struct {

@@ -16,16 +16,20 @@ enum { VR_S0 = 0, VR_V = 1, VR_A = 2, VR_U0 = 3, VR_Y0 = 6, VR_MAX_POLE = 15, VR
        VR_RHO = 21, VR_CONTACT = 37, VR_TIME = WSN_VARIABLE_COUNT /* FMI 3.0's independent */ };
 enum { MODE_INSTANTIATED, MODE_INIT, MODE_STEP, MODE_TERMINATED };
 
-#define STATE_MAGIC 0x314e5357u /* "WSN1" */
+#define STATE_MAGIC 0x324e5357u /* "WSN2" */
 
 typedef struct {
     double time, s0, v, A, u[WSN_INPUTS], rho;
     int nonlinear;
 } Inputs;
 
+/* cache_h, cache_cols: the held-input step map the run had formed (step h [s], columns; h = 0:
+ * none), so that the steps after a restore take the same path as the run's (bit-identical). */
 typedef struct {
     unsigned magic, m;
     Inputs in;
+    double cache_h;
+    unsigned cache_cols, reserved;
     double x[]; /* 2m */
 } State;
 

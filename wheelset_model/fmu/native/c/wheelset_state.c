@@ -46,7 +46,19 @@ static const char *state_problem(const Instance *c, const State *s, char *buf, s
     for (unsigned i = 0; i < 2 * s->m; i++)
         if (!isfinite(s->x[i]))
             return "the state vector is not finite";
+    if (!(isfinite(s->cache_h) && s->cache_h >= 0.0) || s->cache_cols > 2 * s->m + WSN_INPUTS
+        || (s->cache_h == 0.0 && s->cache_cols != 0) || s->reserved != 0)
+        return "the step map's progress is not one this FMU writes";
     return NULL;
+}
+
+/* The instance's inputs, state vector and step-map progress into s. */
+static void fill(Instance *c, State *s)
+{
+    s->in = c->in;
+    s->cache_cols = (unsigned)wsn_cache_progress(&c->w, &s->cache_h);
+    s->reserved = 0;
+    memcpy(s->x, c->x, 2 * (size_t)c->md->m * sizeof(double));
 }
 
 static State *capture(Instance *c)
@@ -56,8 +68,7 @@ static State *capture(Instance *c)
         return NULL;
     s->magic = STATE_MAGIC;
     s->m = (unsigned)c->md->m;
-    s->in = c->in;
-    memcpy(s->x, c->x, 2 * (size_t)c->md->m * sizeof(double));
+    fill(c, s);
     return s;
 }
 
@@ -72,6 +83,15 @@ static wsn_status restore(Instance *c, const State *s, const char *what)
     c->in = s->in;
     memcpy(c->x, s->x, 2 * (size_t)c->md->m * sizeof(double));
     memset(c->refused, 0, sizeof c->refused);
+    if (s->cache_h > 0.0) { /* the run's model and step map, so the next steps equal its own */
+        if (wsn_ensure_model(c, what) != 0)
+            return WSN_ERROR;
+        if (wsn_cache_restore(c->md, &c->w, s->cache_h, s->cache_cols) != 0) {
+            wsn_log(c, WSN_ERROR, "%s: the step map could not be formed again", what);
+            return WSN_ERROR;
+        }
+    } else
+        wsn_cache_restore(c->md, &c->w, 0.0, 0);
     return WSN_OK;
 }
 
@@ -80,8 +100,7 @@ wsn_status wsn_get_state(Instance *c, void **state)
     if (*state) { /* overwrite a state of ours */
         State *s = *state;
         if (s->magic == STATE_MAGIC && s->m == (unsigned)c->md->m) {
-            s->in = c->in;
-            memcpy(s->x, c->x, 2 * (size_t)c->md->m * sizeof(double));
+            fill(c, s);
             return WSN_OK;
         }
     }
