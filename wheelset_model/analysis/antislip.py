@@ -202,7 +202,7 @@ class LoopPoint:
                              self.plant.frequency_response(omega, self.residues))
 
     def open_loop_damping(self) -> float:
-        """Smallest ζ of the open loop's modes other than bending and track [1]."""
+        """Smallest ζ of the open loop's modes other than bending (:data:`PASSIVE_KINDS`) [1]."""
         return min((m.damping for m in self.open_modes if m.kind not in PASSIVE_KINDS),
                    default=1.0)
 

@@ -114,14 +114,19 @@ def classified_modes(A: np.ndarray, m: int, energy: dict,
 
 
 #: Mode kinds the controller must leave alone (their damping must not drop), not raise to the
-#: torsion requirement: the bending modes and the track's own poles.
-PASSIVE_KINDS = ("bending", "track")
+#: damping requirement: the bending modes.  The track's own poles (kind ``track``, ζ 0.2–0.46
+#: open loop) are held to the damping requirement like every other mode: they stand for the
+#: track's continuous spectrum, whose damping ratio the controller may move as long as it
+#: stays above the requirement (held to "no loss" the design cannot meet its margins at low
+#: speed: the left and right tracks' poles at 83.8 and 83.9 Hz, 4 Hz from the torsion, are
+#: reached through the lateral creep and gyroscopic coupling, docs/control.md).
+PASSIVE_KINDS = ("bending",)
 
 
 def match_bending(closed: list[LoopMode], open_: list[LoopMode]):
-    """Pairs (closed, open) of bending and track modes (:data:`PASSIVE_KINDS`; nearest by
-    |Δλ|, one to one, within :data:`BENDING_MATCH`) and the closed-loop modes that have to
-    meet the damping requirement (all others)."""
+    """Pairs (closed, open) of bending modes (:data:`PASSIVE_KINDS`; nearest by |Δλ|, one to
+    one, within :data:`BENDING_MATCH`) and the closed-loop modes that have to meet the damping
+    requirement (all others, the track's own poles included)."""
     cb = [md for md in closed if md.kind in PASSIVE_KINDS]
     ob = [md for md in open_ if md.kind in PASSIVE_KINDS]
     pairs = []

@@ -173,3 +173,26 @@ def plot_root_locus(tracked, identified=None, path=None, title="Root locus", rea
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.12), ncol=2)
     return _finish(fig, path)
+
+
+def plot_track_receptance(freqs_hz, exact, model, path=None, states=None):
+    """Receptance at the wheel 1/K_w [m/N] of the exact track and of its realisation as
+    states: magnitude, phase and relative error over frequency [Hz]."""
+    plt = _pyplot()
+    exact, model = np.asarray(exact), np.asarray(model)
+    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(7.0, 7.5), sharex=True)
+    a1.loglog(freqs_hz, np.abs(exact), "k-", lw=2.0, label="exact (rail on supports, closed form)")
+    label = "track states" + (f" ({states} per wheel)" if states else "")
+    a1.loglog(freqs_hz, np.abs(model), "--", color="tab:orange", label=label)
+    a2.semilogx(freqs_hz, np.degrees(np.angle(exact)), "k-", lw=2.0)
+    a2.semilogx(freqs_hz, np.degrees(np.angle(model)), "--", color="tab:orange")
+    a3.loglog(freqs_hz, np.abs(model - exact) / np.abs(exact), color="tab:blue")
+    a3.axhline(0.01, color="tab:red", lw=0.8, label="1 %")
+    a1.set(ylabel="|1/K_w| [m/N]", title="Receptance at the wheel (Hertz spring and track)")
+    a2.set(ylabel="phase [deg]")
+    a3.set(xlabel="frequency [Hz]", ylabel="relative error [-]")
+    for ax in (a1, a2, a3):
+        ax.grid(True, which="both", alpha=0.3)
+    a1.legend(fontsize=8)
+    a3.legend(fontsize=8)
+    return _finish(fig, path)

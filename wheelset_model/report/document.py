@@ -17,6 +17,7 @@ from wheelset_model.published import (TABLE1_ELASTIC, TABLE1_ROWS, TABLE1_VISCOE
                         TABLE2_SPEED_KMH)
 from wheelset_model.units import kmh_to_ms, ms_to_kmh
 from wheelset_model.report.native import native_fmu_section
+from wheelset_model.report.track import track_section
 
 
 def _md_table(head, rows):
@@ -82,7 +83,7 @@ def write_report(out: str | Path, model_file=None, quick: bool = False, quiet: b
     write_adhesion_figure(out)
     md += ["## Figs 3–4: adhesion law and its slope (ρ_ad = 0.01)", "",
            "![Figs 3-4](fig3_fig4_adhesion.png)", ""]
-    md += _table2(S, step) + _sweeps(S, out, quick, step)
+    md += _table2(S, step) + track_section(S, out, step) + _sweeps(S, out, quick, step)
     lines, ident, ident_v = _fmu_section(out, model_file, quick, step) if fmu else ([], None, None)
     md += lines + _root_loci(S, out, quick, ident, ident_v, step)
     md += native_fmu_section(out, model_file, step) if fmu else []
