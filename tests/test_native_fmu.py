@@ -353,13 +353,10 @@ def test_fmu_poles_on_the_native_fmu_give_the_direct_poles(fmu):
     from wheelset_model.analysis.identification import compare_fmu_poles
     from wheelset_model.errors import WheelsetError
 
-    # within the native FMU's accuracy (1e-5, docs/fmu.md): its one-step map is the order-5
-    # rational step, 2.8e-6 off at the 214.6 Hz vertical mode on the track (|λ|·h_s = 0.36),
-    # below 1e-6 under 200 Hz
+    # the one-step map is the order-5 rational step: with substeps of 1/3 ms it was 2.8e-6 off
+    # at the 214.6 Hz vertical mode on the track (|λ|·h_s = 0.36), hence 0.2 ms
     cmp = compare_fmu_poles(fmu, {"s0": 0.009, "v": 40 / 3.6, "preset": "full"})
-    assert len(cmp.direct) >= 6 and cmp.max_relative_error <= 1e-5, cmp.table()
-    low = np.abs(cmp.direct) < 2 * np.pi * 200
-    assert low.sum() >= 6 and cmp.relative_errors[low].max() <= 1e-6
+    assert len(cmp.direct) >= 6 and cmp.max_relative_error <= 1e-6, cmp.table()
     with pytest.raises(WheelsetError, match="built with preset = 'full'"):
         compare_fmu_poles(fmu, {"s0": 0.009, "v": 40 / 3.6, "preset": "paper"})
 

@@ -28,8 +28,9 @@ import numpy as np
 
 #: Order k of the approximation.
 ORDER = 5
-#: Largest substep [s] (h = 1 ms takes 3 substeps).
-MAX_SUBSTEP = 3.4e-4
+#: Largest substep [s] (h = 1 ms takes 5 substeps: with the track states' 200-500 Hz modes three
+#: left the identified poles 2.8e-6 off at 214.6 Hz, where the native FMU promises 1e-6).
+MAX_SUBSTEP = 2.0e-4
 
 
 def laguerre_roots(k: int) -> np.ndarray:
