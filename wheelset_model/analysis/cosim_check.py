@@ -332,8 +332,8 @@ def verify_cosimulation(wheelset_fmu, drive_fmu, model, slip: float, speed: floa
                         drive: DriveParameters = DriveParameters(),
                         runner: Callable[[CosimSetup], CosimRecord] | None = None, *,
                         stop_time: float = 2.0, step: float = 1e-4, pulse: float = 2000.0,
-                        id_pulse: float = 0.2, id_step: float = 1.25e-5,
-                        id_duration: float = 0.08, open_loop: bool = True,
+                        id_pulse: float = 0.2, id_step: float = 1e-5,
+                        id_duration: float = 0.12, open_loop: bool = True,
                         preset: str = "full") -> CosimVerification:
     """Co-simulate the loop at (s0 [1], v [m/s]) and check it (module docstring).
 

@@ -71,6 +71,9 @@ OUTPUT_UNITS = {"wheel_twist": "rad", "slip_left": "1", "slip_right": "1",
 
 #: Torque input position default [m from the left end].
 DEFAULT_TORQUE_POSITION = 0.6
+#: A mode of the viscoelastic realisation oscillates where Im λ > OSCILLATING·|λ| [1]
+#: (ζ < 0.9999995): only those move to their frozen roots (the native runtime's rule too).
+OSCILLATING = 1e-3
 
 
 @dataclass(frozen=True)
@@ -273,7 +276,10 @@ class LinearWheelsetModel:
     def _realise(A_storage: np.ndarray, A_complex: np.ndarray) -> np.ndarray:
         lam, V = sla.eig(A_storage)
         tol = 1e-9 * max(np.abs(lam).max(), 1.0)
-        up = np.where(lam.imag > max(tol, 1e-6))[0]
+        # oscillating: Im λ above round-off and above 1e-3 |λ| (ζ < 0.9999995); a pair of
+        # nearly equal real poles that the solver returns with a tiny imaginary part
+        # (−29 283 ± 0.19i Hz with the track states) is not an oscillation to freeze
+        up = np.where((lam.imag > max(tol, 1e-6)) & (lam.imag > OSCILLATING * np.abs(lam)))[0]
         W = np.linalg.inv(V)  # rows: left eigenvectors, W V = I
         target = sla.eigvals(A_complex)
         cand = target[target.imag > 0]

@@ -15,6 +15,7 @@ from wheelset_model.fmu.native.method import (MAX_SUBSTEP, ORDER, partial_fracti
 from wheelset_model.fmu.native.data import NativeModel, PoleScan
 from wheelset_model.rail.nonlinear import MAX_CONTACT_RATE_STEP
 from wheelset_model.rail.nonlinear import MAX_SUBSTEP as NONLINEAR_SUBSTEP
+from wheelset_model.rail.linear_model import OSCILLATING
 from wheelset_model.rail.poles import STABILITY_TOLERANCE
 from wheelset_model.rail.terms import MIN_SPEED
 
@@ -57,6 +58,7 @@ def model_fields(nm: NativeModel, scan: PoleScan, max_substep: float = MAX_SUBST
         "nl_max_substep": float(NONLINEAR_SUBSTEP), "nl_rate_step": float(MAX_CONTACT_RATE_STEP),
         "visc_re": nm.visc_factor.real, "visc_im": nm.visc_factor.imag, "B_visc": nm.B_visc.T,
         "K_visc": nm.K_visc.T, "freezing_frequency": nm.freezing_frequency,
+        "oscillating": OSCILLATING,
     }
 
 

@@ -76,6 +76,7 @@ typedef struct {
     double visc_re, visc_im; /* visc_factor */
     const double *B_visc, *K_visc; /* m x m, column-major */
     double freezing_frequency;     /* [rad/s] (messages) */
+    double oscillating;            /* a mode oscillates where Im l > this |l| (rail.linear_model) */
 } wsn_model;
 
 #define WSN_MAX_CANDIDATES 64 /* poles tracked for max_pole_real */

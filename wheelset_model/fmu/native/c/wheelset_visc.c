@@ -147,8 +147,12 @@ static int frozen_root(const wsn_model *md, wsn_work *w, double bi, cplx *l, cpl
         if (wsn_pq_factor(md, w) != 0)
             return -1;
         wsn_q_solve(md, w, v, 0);
-        normalise(v, m);
         wsn_q_solve(md, w, y, 1);
+        double sv = wsn_cnorm(v, m), sy = wsn_cnorm(y, m);
+        if (!(isfinite(sv) && isfinite(sy) && sv > 0.0 && sy > 0.0))
+            return 0; /* Q(l) singular to working precision: l is the root (a mode the loss
+                       * modulus hardly moves, e.g. one of the track's) */
+        normalise(v, m);
         normalise(y, m);
         apply_bk(md, w, bi, v, bv, kv);
         cplx num = 0.0, den = 0.0;
@@ -252,8 +256,8 @@ int wsn_realise(const wsn_model *md, wsn_work *w)
     int member[CLUSTER];
     double *root_re = w->t2, *root_im = w->t4; /* the root of each cluster */
     size_t clusters = 0;
-    for (size_t k = 0; k < n; k++)
-        done[k] = !(w->wi[k] > thr);
+    for (size_t k = 0; k < n; k++) /* oscillating modes only, as in the Python model */
+        done[k] = !(w->wi[k] > thr && w->wi[k] > md->oscillating * hypot(w->wr[k], w->wi[k]));
     for (size_t k = 0; k < n; k++) {
         if (done[k])
             continue;
