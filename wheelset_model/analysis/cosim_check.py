@@ -333,7 +333,8 @@ def verify_cosimulation(wheelset_fmu, drive_fmu, model, slip: float, speed: floa
                         runner: Callable[[CosimSetup], CosimRecord] | None = None, *,
                         stop_time: float = 2.0, step: float = 1e-4, pulse: float = 2000.0,
                         id_pulse: float = 0.2, id_step: float = 1e-5,
-                        id_duration: float = 0.12, open_loop: bool = True,
+                        id_duration: float = 0.08, id_sample: float = 2e-5,
+                        open_loop: bool = True,
                         preset: str = "full") -> CosimVerification:
     """Co-simulate the loop at (s0 [1], v [m/s]) and check it (module docstring).
 
@@ -361,9 +362,12 @@ def verify_cosimulation(wheelset_fmu, drive_fmu, model, slip: float, speed: floa
         wheelset holds the drive torque over a step, which comes one step late) shifts the
         poles in proportion to the step (:attr:`CosimVerification.coupling_errors`): the
         fast real pole of the lead and filters (−116 Hz at s0 = 0.0168, 148.2 km/h) by
-        0.96 % at 2.5e-5 s, 0.48 % at 1.25e-5 s.
-    id_duration : float
-        The free response ERA works on, from the end of the pulse [s].
+        0.96 % at 2.5e-5 s, 0.48 % at 1.25e-5 s; with the track states the design's −116.9 Hz
+        pole at s0 = 0.03, 10 km/h moved 1.03 % at 1.25e-5 s, hence 1e-5 s (0.68 %).
+    id_duration, id_sample : float
+        The free response ERA works on, from the end of the pulse [s], and its sampling
+        interval [s] (2e-5 s: with the track states' 44 more states, 1e-4 s left the
+        −127 Hz real pole up to 5.5e-3 off the discrete one and 1.4 % off the prediction).
     open_loop : bool
         Also run the same pulse with the controller off (expected to run away on the
         falling branch; reported, not checked).
@@ -387,10 +391,11 @@ def verify_cosimulation(wheelset_fmu, drive_fmu, model, slip: float, speed: floa
             cosim_discrete_model(wheelset, controller, drive, speed, r, id_step)[0], id_step))
     t_id = pulse_time + id_duration + 2 * id_step
     ident, errs = compare_poles(pred, identify_poles(
-        run(controller, id_pulse, t_id, id_step), slip, pulse_time, id_duration,
+        run(controller, id_pulse, t_id, id_step), slip, pulse_time, id_duration, id_sample,
         minus=run(controller, -id_pulse, t_id, id_step)))
     ident_lin, errs_lin = compare_poles(pred, identify_poles(
-        run(controller, id_pulse, t_id, id_step, "linear"), slip, pulse_time, id_duration))
+        run(controller, id_pulse, t_id, id_step, "linear"), slip, pulse_time, id_duration,
+        id_sample))
     res = CosimVerification(slip, speed, getattr(runner, "name", type(runner).__name__),
                             long.error, float(np.abs(dev[-max(1, len(dev) // 10):]).max()),
                             float(np.abs(dev).max()), _envelope_ratio(twist[long.time > 0.02]),
