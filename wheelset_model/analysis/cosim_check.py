@@ -361,13 +361,11 @@ def verify_cosimulation(wheelset_fmu, drive_fmu, model, slip: float, speed: floa
         Communication step of the identification runs [s].  The explicit coupling (the
         wheelset holds the drive torque over a step, which comes one step late) shifts the
         poles in proportion to the step (:attr:`CosimVerification.coupling_errors`): the
-        fast real pole of the lead and filters (−116 Hz at s0 = 0.0168, 148.2 km/h) by
-        0.96 % at 2.5e-5 s, 0.48 % at 1.25e-5 s; with the track states the design's −116.9 Hz
-        pole at s0 = 0.03, 10 km/h moved 1.03 % at 1.25e-5 s, hence 1e-5 s (0.68 %).
+        lead and filters' real pole (−116.9 Hz at s0 = 0.03, 10 km/h) by 1.03 % at 1.25e-5 s,
+        0.68 % at 1e-5 s (docs/control.md).
     id_duration, id_sample : float
         The free response ERA works on, from the end of the pulse [s], and its sampling
-        interval [s] (2e-5 s: with the track states' 44 more states, 1e-4 s left the
-        −127 Hz real pole up to 5.5e-3 off the discrete one and 1.4 % off the prediction).
+        interval [s] (at 1e-4 s the −127 Hz real pole came out 5.5e-3 off, docs/control.md).
     open_loop : bool
         Also run the same pulse with the controller off (expected to run away on the
         falling branch; reported, not checked).
