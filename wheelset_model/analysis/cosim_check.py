@@ -1,10 +1,8 @@
-"""The designed loop verified in time: the controller as an FMU co-simulated with
-WheelsetRail.fmu, and the closed-loop poles of python-control against the poles identified
-from the co-simulation.
+"""The designed loop verified in time: the controller as an FMU co-simulated with WheelsetRail.fmu,
+and the closed-loop poles of python-control against the poles identified from the co-simulation.
 
-The co-simulation master is a *runner* (:class:`Runner`): any callable that takes a
-:class:`CosimSetup` and returns a :class:`CosimRecord`.  :class:`FmpyRunner` is a fixed-step
-master on fmpy; another master (e.g. libcosim) plugs in with the same two types.
+The master is a *runner* (:class:`Runner`): a callable from :class:`CosimSetup` to
+:class:`CosimRecord`; :class:`FmpyRunner` is a fixed-step master on fmpy, libcosim plugs in alike.
 
 Checks (:func:`verify_cosimulation`), at one operating point:
 
