@@ -9,12 +9,11 @@ Checks (:func:`verify_cosimulation`), at one operating point:
 * run-away: a motor-torque pulse, nonlinear contact, 2 s: the wheelset FMU must not stop
   (it stops with fmi2Error when |s| ≥ 1) and the slip must return to s0;
 * torsion: the wheel twist's envelope over the last 10 % of the run below 10 % of its peak;
-* poles: a small pulse, with both signs on the nonlinear contact (the odd part of the
-  response is its linearisation), ERA (``control.era``, order from the Hankel singular
-  values) on the free response of slip, twist and coupling torque, each predicted pole that
-  the pulse excites compared with the nearest identified one, |Δλ|/|λ|, and with the nearest
-  pole of the co-simulation's own discrete model (:mod:`~wheelset_model.analysis.cosim_poles`),
-  which separates the identification error from the explicit coupling's.
+* poles: a small pulse, with both signs on the nonlinear contact (the odd part of the response
+  is its linearisation), ERA (``control.era``, order from the Hankel singular values) on the free
+  response of slip, twist and coupling torque, each predicted pole that the pulse excites
+  compared with the nearest identified one, |Δλ|/|λ|, and with the nearest pole of the
+  co-simulation's own discrete model (:mod:`~.cosim_poles`): identification vs coupling error.
 """
 
 from __future__ import annotations
