@@ -281,7 +281,7 @@ def test_rational_approximation_order_and_stability():
     y = np.linspace(0, 1e4, 200001)
     assert np.abs(method.stability(1j * y, method.ORDER, g)).max() <= 1 + 1e-12  # A-stable
     assert abs(method.stability(-1e9, method.ORDER, g)) < 1e-8  # L-stable
-    assert method.substeps(1e-3) == 3 and method.substeps(1e-4) == 1
+    assert method.substeps(1e-3) == 5 and method.substeps(1e-4) == 1  # substeps of 0.2 ms
 
 
 def test_the_reports_check_against_exact_zoh(native_fmus):
