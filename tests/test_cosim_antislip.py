@@ -76,8 +76,8 @@ def test_cosimulation_verifies_the_design(wheelset_fmu, drive_fmu, design, s0, k
     # the identification returns the co-simulation's own discrete poles: the oscillating ones
     # to 1e-3 (measured <= 1e-5) ... the real ones, which ERA separates less well in the
     # 80 ms window, only to the 1 % agreement with the prediction above: with the track
-    # states' 44 more states the −127 Hz real pole of the lead and filters comes out 1.05e-3
-    # and 1.45e-3 off the discrete pole (was <= 4e-4; sampling at 1e-4 s: 5.5e-3)
+    # states' 44 more states the real pole of the lead and filters came out 1.05e-3 and
+    # 1.45e-3 off the discrete pole after a 5 ms pulse (was <= 4e-4; docs/control.md)
     osc = res.oscillatory
     assert res.identification_errors()[osc].max() < 1e-3
     assert res.identification_errors(linear=True)[osc].max() < 1e-3

@@ -324,6 +324,10 @@ def _envelope_ratio(x: np.ndarray, tail: float = 0.1) -> float:
     return float(np.abs(x[-n:]).max() / peak) if peak > 0 else 0.0
 
 
+#: Width of the identification runs' pulse [s] (same impulse as 5 ms at id_pulse; docs/control.md).
+ID_PULSE_WIDTH = 1e-3
+
+
 def verify_cosimulation(wheelset_fmu, drive_fmu, model, slip: float, speed: float,
                         controller: AntiSlipController | None,
                         drive: DriveParameters = DriveParameters(),
@@ -348,32 +352,26 @@ def verify_cosimulation(wheelset_fmu, drive_fmu, model, slip: float, speed: floa
     stop_time, step : float
         The run-away/decay run [s] and its communication step [s].
     pulse, id_pulse : float
-        Motor-torque pulses over 5 ms [N·m]: the 2 s run (a peak slip deviation of some
-        1e-3) and the identification runs (some 3e-7).  With the nonlinear contact the
-        identification runs the pulse with both signs and identifies the odd part, in which
-        the quadratic term of μ(s) cancels (:func:`~wheelset_model.analysis.cosim_poles.
-        identify_poles`; with one sign it moves the −40.6 Hz real pole at s0 = 0.014,
-        40 km/h by 5 % of the co-simulation's own pole, with both by 2e-4).
+        Motor-torque pulses over 5 ms [N·m]: the 2 s run (a peak slip deviation of some 1e-3)
+        and the identification runs (some 3e-7; applied over :data:`ID_PULSE_WIDTH` with the
+        same impulse, both signs with the nonlinear contact: ERA then sees the odd part,
+        :func:`~wheelset_model.analysis.cosim_poles.identify_poles`).
     id_step : float
-        Communication step of the identification runs [s].  The explicit coupling (the
-        wheelset holds the drive torque over a step, which comes one step late) shifts the
-        poles in proportion to the step (:attr:`CosimVerification.coupling_errors`): the
-        lead and filters' real pole (−116.9 Hz at s0 = 0.03, 10 km/h) by 1.03 % at 1.25e-5 s,
-        0.68 % at 1e-5 s (docs/control.md).
+        Communication step of the identification runs [s]; the explicit coupling (the drive
+        torque comes one step late) shifts the poles in proportion to it
+        (:attr:`CosimVerification.coupling_errors`, docs/control.md).
     id_duration, id_sample : float
-        The free response ERA works on, from the end of the pulse [s], and its sampling
-        interval [s] (at 1e-4 s the −127 Hz real pole came out 5.5e-3 off, docs/control.md).
+        The free response ERA works on, from the end of the pulse, and its sampling [s].
     open_loop : bool
-        Also run the same pulse with the controller off (expected to run away on the
-        falling branch; reported, not checked).
+        Also run the pulse with the controller off (runs away beyond the peak; not checked).
     """
     runner = runner or default_runner()
     r, pulse_time = model.radius[0], 5e-3
 
-    def run(ctrl, amp, t_end, h, contact="nonlinear"):
+    def run(ctrl, amp, t_end, h, contact="nonlinear", width=pulse_time):
         return runner(loop_setup(wheelset_fmu, drive_fmu, slip, speed, ctrl, drive, r,
                                  preset=preset, contact_model=contact, pulse=amp,
-                                 pulse_time=pulse_time, stop_time=t_end, step=h))
+                                 pulse_time=width, stop_time=t_end, step=h))
 
     long = run(controller, pulse, stop_time, step)
     dev = long["wheelset.slip_left"] - slip
@@ -384,13 +382,15 @@ def verify_cosimulation(wheelset_fmu, drive_fmu, model, slip: float, speed: floa
     if getattr(runner, "late_feedthrough", False):
         discrete, _ = compare_poles(pred, discrete_poles(
             cosim_discrete_model(wheelset, controller, drive, speed, r, id_step)[0], id_step))
-    t_id = pulse_time + id_duration + 2 * id_step
+    w = ID_PULSE_WIDTH
+    t_id = w + id_duration + 2 * id_step
     ident, errs = compare_poles(pred, identify_poles(
-        run(controller, id_pulse, t_id, id_step), slip, pulse_time, id_duration, id_sample,
-        minus=run(controller, -id_pulse, t_id, id_step)))
+        run(controller, id_pulse * pulse_time / w, t_id, id_step, width=w), slip, w,
+        id_duration, id_sample, minus=run(controller, -id_pulse * pulse_time / w, t_id, id_step,
+                                          width=w)))
     ident_lin, errs_lin = compare_poles(pred, identify_poles(
-        run(controller, id_pulse, t_id, id_step, "linear"), slip, pulse_time, id_duration,
-        id_sample))
+        run(controller, id_pulse * pulse_time / w, t_id, id_step, "linear", width=w), slip, w,
+        id_duration, id_sample))
     res = CosimVerification(slip, speed, getattr(runner, "name", type(runner).__name__),
                             long.error, float(np.abs(dev[-max(1, len(dev) // 10):]).max()),
                             float(np.abs(dev).max()), _envelope_ratio(twist[long.time > 0.02]),
