@@ -153,14 +153,12 @@ def track_receptance(args) -> dict:
     if bad:
         raise WheelsetError(bad, "track receptance")
     from wheelset_model.rail.terms import track_of
-    from wheelset_model.rail.track_states import exact_track_stiffness, in_series
+    from wheelset_model.rail.track_states import receptances
 
     matrices = rail_matrices(args)
     c = contact_constants(matrices, params)
     real = c.tracks[0]
-    track = track_of(matrices, params)
-    exact = 1.0 / in_series(real.hertz_stiffness, exact_track_stiffness(track, freqs))
-    model = 1.0 / real.wheel_stiffness(freqs)
+    exact, model = receptances(real, track_of(matrices, params), freqs)
     return {"frequencies_hz": freqs.tolist(),
             "exact": [[z.real, z.imag] for z in exact],
             "model": [[z.real, z.imag] for z in model],

@@ -31,27 +31,41 @@ from wheelset_model.axle.track import TRACK_FIELDS, TrackParameters  # noqa: F40
 
 
 
-def support_stiffness(track: TrackParameters, lam: complex = 0.0) -> complex:
+def support_stiffness(track: TrackParameters, lam=0.0):
     """Dynamic stiffness of one rail seat, pad in series with sleeper on ballast [N/m] at the
-    Laplace variable λ [1/s] (λ = iω for harmonic motion)."""
+    Laplace variable λ [1/s] (λ = iω for harmonic motion; scalar or array)."""
     pad = track.pad_stiffness + track.pad_damping * lam
     bed = track.ballast_stiffness + track.ballast_damping * lam + track.sleeper_mass * lam**2
     return pad * bed / (pad + bed)
 
 
-def track_point_stiffness(track: TrackParameters, lam: complex = 0.0) -> complex:
+def track_wavenumber(track: TrackParameters, lam=0.0):
+    """κ(λ) = ((s(λ) + m'λ²)/(4EI))^¼ of the rail on the smeared supports [1/m], the principal
+    root (Re κ > 0: decaying waves); scalar or array λ [1/s]."""
+    S = support_stiffness(track, lam) / track.sleeper_spacing + track.rail_mass_per_length * lam**2
+    return (np.asarray(S, complex) / (4.0 * track.rail_bending_stiffness)) ** 0.25
+
+
+def track_point_stiffness(track: TrackParameters, lam=0.0):
     """K_T(λ) = 8·EI·κ³ of the rail on the smeared supports, at the loaded point [N/m].
 
     Parameters
     ----------
     track : TrackParameters
-    lam : complex
+    lam : complex or array of complex
         Laplace variable [1/s]; 0 gives the static track stiffness 2·s/β.
+
+    Returns
+    -------
+    complex, or ndarray for an array ``lam``
     """
-    EI = track.rail_bending_stiffness
-    S = support_stiffness(track, lam) / track.sleeper_spacing + track.rail_mass_per_length * lam**2
-    kappa = (complex(S) / (4.0 * EI)) ** 0.25  # principal root: Re κ > 0 (decaying waves)
-    return complex(8.0 * EI * kappa**3)
+    K = 8.0 * track.rail_bending_stiffness * track_wavenumber(track, lam) ** 3
+    return complex(K) if K.ndim == 0 else K
+
+
+def in_series(hertz_stiffness: float, track_stiffness):
+    """K_w = [1/k_H + 1/K_T]⁻¹ [N/m]: the track seen by the wheel through the Hertz spring."""
+    return 1.0 / (1.0 / hertz_stiffness + 1.0 / np.asarray(track_stiffness))
 
 
 @dataclass(frozen=True)
@@ -107,14 +121,14 @@ def equivalent_track(track: TrackParameters, hertz_stiffness: float) -> Equivale
     return EquivalentTrack(float(kR), float(bR), float(mR), float(K0), float(C0), float(M0))
 
 
-def wheel_track_stiffness(track: TrackParameters, hertz_stiffness: float, lam: complex) -> complex:
+def wheel_track_stiffness(track: TrackParameters, hertz_stiffness: float, lam) -> complex:
     """Exact dynamic stiffness at the wheel of the beam-on-supports track in series with the
     Hertz spring, ``[1/k_H + 1/K_T(λ)]⁻¹`` [N/m] (the reference :func:`equivalent_track`
     is checked against)."""
-    return 1.0 / (1.0 / hertz_stiffness + 1.0 / track_point_stiffness(track, lam))
+    return complex(in_series(hertz_stiffness, track_point_stiffness(track, lam)))
 
 
 __all__ = ["EquivalentTrack", "TRACK_FIELDS", "TrackParameters", "equivalent_track",
-           "support_stiffness", "taylor_coefficients", "track_point_stiffness",
-           "wheel_track_stiffness"]
+           "in_series", "support_stiffness", "taylor_coefficients", "track_point_stiffness",
+           "track_wavenumber", "wheel_track_stiffness"]
 

@@ -36,6 +36,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from wheelset_model.axle.track import TrackParameters
+from wheelset_model.rail.track import in_series, track_point_stiffness, track_wavenumber
 from wheelset_model.errors import WheelsetError
 
 #: Band over which the realisation must match the exact track [Hz] (our modes: 57–400 Hz).
@@ -60,23 +61,13 @@ def _hermite(h: float):
     return k, m
 
 
-def _wavenumber(track: TrackParameters, freqs_hz) -> np.ndarray:
-    """κ(iω) = (S(iω)/4EI)^¼ of the closed form, principal root [1/m]."""
-    lam = 2j * np.pi * np.asarray(freqs_hz, float)
-    pad = track.pad_stiffness + track.pad_damping * lam
-    bed = track.ballast_stiffness + track.ballast_damping * lam + track.sleeper_mass * lam**2
-    EI = track.rail_bending_stiffness
-    S = pad * bed / (pad + bed) / track.sleeper_spacing + track.rail_mass_per_length * lam**2
-    return (S / (4.0 * EI)) ** 0.25  # Re κ > 0 (decaying waves)
-
-
 def track_mesh(track: TrackParameters, band_hz: tuple = BAND_HZ) -> tuple[float, int]:
     """Half-length L [m] and element count for :func:`track_fe_matrices` on ``band_hz`` [Hz].
 
     The rail's two free waves decay as e^{−(Re κ ∓ Im κ)x}; the slower one, at the band's
     worst frequency, must fall below e^{−12} on the way to the clamped end and back
     (reflection ≤ 6e-6), and the coarsest element (at x = L) stays at |κ|·h ≤ 0.8."""
-    k = _wavenumber(track, np.geomspace(band_hz[0], band_hz[1], GRID_POINTS))
+    k = track_wavenumber(track, 2j * np.pi * np.geomspace(band_hz[0], band_hz[1], GRID_POINTS))
     decay = float(np.min(k.real - np.abs(k.imag)))
     length = max(10.0, 6.0 / decay) if decay > 0 else np.inf
     if not length <= MAX_LENGTH:
@@ -136,14 +127,16 @@ def track_fe_matrices(track: TrackParameters, length: float, elements: int):
 
 
 def exact_track_stiffness(track: TrackParameters, freqs_hz) -> np.ndarray:
-    """K_T(iω) = 8·EI·κ³ of the closed form (:func:`~wheelset_model.rail.track.track_point_stiffness`),
-    vectorised over ``freqs_hz`` [Hz]; [N/m]."""
-    return 8.0 * track.rail_bending_stiffness * _wavenumber(track, freqs_hz) ** 3
+    """K_T(iω) of the closed form (:func:`~wheelset_model.rail.track.track_point_stiffness`)
+    at ``freqs_hz`` [Hz]; [N/m]."""
+    return track_point_stiffness(track, 2j * np.pi * np.atleast_1d(np.asarray(freqs_hz, float)))
 
 
-def in_series(hertz_stiffness: float, track_stiffness):
-    """K_w = [1/k_H + 1/K_T]⁻¹ [N/m]: the track seen by the wheel through the Hertz spring."""
-    return 1.0 / (1.0 / hertz_stiffness + 1.0 / np.asarray(track_stiffness))
+def receptances(real: "TrackRealisation", track: TrackParameters, freqs_hz):
+    """Receptance at the wheel 1/K_w(iω) [m/N] of the exact ``track`` and of its realisation
+    ``real`` (with the same Hertz spring) at ``freqs_hz`` [Hz]: ``(exact, model)``."""
+    exact = 1.0 / in_series(real.hertz_stiffness, exact_track_stiffness(track, freqs_hz))
+    return exact, 1.0 / real.wheel_stiffness(freqs_hz)
 
 
 @dataclass(frozen=True, eq=False)
@@ -302,5 +295,5 @@ def check_passive(real: TrackRealisation, freqs_hz=None) -> float:
 
 
 __all__ = ["BAND_HZ", "TOLERANCE", "TrackRealisation", "check_passive",
-           "exact_track_stiffness", "in_series", "track_fe_matrices", "track_mesh",
+           "exact_track_stiffness", "in_series", "receptances", "track_fe_matrices", "track_mesh",
            "track_realisation"]

@@ -13,22 +13,19 @@ def track_section(S, out: Path, step) -> list[str]:
     (the model file's track, or the default one) under the ``full`` preset."""
     from wheelset_model.plotting.rail import plot_track_receptance
     from wheelset_model.rail.terms import contact_constants, rail_preset, track_of
-    from wheelset_model.rail.track_states import exact_track_stiffness, in_series
+    from wheelset_model.rail.track_states import receptances
 
     step("track states")
     params = rail_preset("full")
     real = contact_constants(S, params).tracks[0]
     track = track_of(S, params)
     f = np.geomspace(1.0, 500.0, 300)
-    exact = 1.0 / in_series(real.hertz_stiffness, exact_track_stiffness(track, f))
-    model = 1.0 / real.wheel_stiffness(f)
+    exact, model = receptances(real, track, f)
     plot_track_receptance(f, exact, model, out / "track_receptance.png", real.states)
-    rows = []
-    for x in (1.0, 20.0, 57.8, 143.7, 300.0, 500.0):
-        e = 1.0 / in_series(real.hertz_stiffness, exact_track_stiffness(track, [x]))[0]
-        m = 1.0 / real.wheel_stiffness([x])[0]
-        rows.append(f"| {x:g} | {abs(e):.4e} | {np.degrees(np.angle(e)):.2f} | {abs(m):.4e} | "
-                    f"{np.degrees(np.angle(m)):.2f} | {abs(m - e) / abs(e):.1e} |")
+    picked = (1.0, 20.0, 57.8, 143.7, 300.0, 500.0)
+    rows = [f"| {x:g} | {abs(e):.4e} | {np.degrees(np.angle(e)):.2f} | {abs(m):.4e} | "
+            f"{np.degrees(np.angle(m)):.2f} | {abs(m - e) / abs(e):.1e} |"
+            for x, e, m in zip(picked, *receptances(real, track, picked))]
     err = float(np.max(np.abs(model - exact) / np.abs(exact)))
     return ["## The track under each wheel: exact and as states", "",
             f"The state space carries the track (rail on pads, sleepers, ballast) behind the "
