@@ -15,10 +15,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 from scipy.optimize import linear_sum_assignment
 
 from wheelset_model.axle.modal import _GROUPS, NDOF, classify
+from wheelset_model.rail.poles import track_participation
 from wheelset_model.analysis.drive_loop import BAND_HZ, TWO_PI, ZERO_POLE, AntiSlipController, LoopPlant
 
 #: A closed-loop bending pole further than this (relative to |λ|) from every open-loop
@@ -90,12 +90,10 @@ def classified_modes(A: np.ndarray, m: int, energy: dict,
     if track is None:
         lam, V = np.linalg.eig(A)
     else:
-        lam, left, V = sla.eig(A, left=True)
         coords = np.abs(np.diag(track)) > 0
         states = np.zeros(A.shape[0], bool)
         states[:2 * m] = np.r_[coords, coords]
-        p = np.abs(left.conj() * V)
-        share = p[states].sum(0) / p.sum(0)
+        lam, V, share = track_participation(A, states)
     keep = (lam.imag >= -1e-9) & (np.abs(lam) > ZERO_POLE) & (np.abs(lam) < TWO_PI * BAND_HZ)
     out = []
     for k in np.nonzero(keep)[0]:

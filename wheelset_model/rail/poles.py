@@ -116,13 +116,12 @@ ZERO_POLE = 1e-5
 STABILITY_TOLERANCE = 1e-10
 
 
-def track_participation(A: np.ndarray, n_axle: int):
-    """Eigen-decomposition of the state matrix ``A`` (states ``[q̇; q]``, the first ``n_axle``
-    coordinates the wheelset's, the rest the track's) and each pole's participation in the
-    track: Σ_track |l_j r_j| / Σ_all |l_j r_j| over its left and right eigenvectors [1]
-    (Pérez-Arriaga et al. 1982).  A pole of the track that only drives the wheelset (the
-    normal load's one-way coupling into torsion) participates in it with its own states,
-    however far its eigenvector moves the wheelset.
+def track_participation(A: np.ndarray, track: np.ndarray):
+    """Eigen-decomposition of the state matrix ``A`` and each pole's participation in the
+    states ``track`` (boolean mask): Σ_track |l_j r_j| / Σ_all |l_j r_j| over its left and
+    right eigenvectors [1] (Pérez-Arriaga et al. 1982).  A pole of the track that only drives
+    the wheelset (the normal load's one-way coupling into torsion) participates in it with
+    its own states, however far its eigenvector moves the wheelset.
 
     Returns
     -------
@@ -130,11 +129,15 @@ def track_participation(A: np.ndarray, n_axle: int):
         Eigenvalues [1/s], right eigenvectors (columns), track participation per pole.
     """
     lam, left, vecs = sla.eig(A, left=True)
-    n = A.shape[0] // 2
     p = np.abs(left.conj() * vecs)
-    track = np.r_[np.zeros(n_axle, bool), np.ones(n - n_axle, bool)]
-    share = p[np.r_[track, track]].sum(0) / p.sum(0)
-    return lam, vecs, share
+    return lam, vecs, p[track].sum(0) / p.sum(0)
+
+
+def track_states(n: int, n_axle: int) -> np.ndarray:
+    """Mask of the track's states in ``[q̇; q]`` of n coordinates, the first ``n_axle`` the
+    wheelset's."""
+    track = np.arange(n) >= n_axle
+    return np.r_[track, track]
 
 
 def _track_kinetic(M, q, na: int) -> float:
@@ -226,7 +229,8 @@ def solve_poles(matrices: SystemMatrices, params: RailParameters, op: OperatingP
     constants = contact_constants(matrices, params)
     terms = contact_terms(matrices, params, op, constants)
     M, B, K = rail_model(matrices, params, constants).system(terms, params, e_factor, g_factor)
-    lam, vecs, share = track_participation(first_order(M, B, K), matrices.n_dof)
+    lam, vecs, share = track_participation(first_order(M, B, K),
+                                           track_states(M.shape[0], matrices.n_dof))
     mr, stable = stability_margin(lam)
     # kinds from the structure's strain energy (shaft and bearings), as in the reduced
     # model: contact terms (creep, the non-symmetric yaw stiffness) are not strain
@@ -281,8 +285,8 @@ class ReducedRailModel:
         terms = contact_terms(self.matrices, self.params, op, self.constants)
         M, B, K = self.reduced.system(terms, self.params, e_factor, g_factor)
         tracks = self.constants.tracks or ()
-        lam, vecs, share = track_participation(first_order(M, B, K),
-                                               M.shape[0] - sum(t.dof for t in tracks))
+        lam, vecs, share = track_participation(
+            first_order(M, B, K), track_states(M.shape[0], M.shape[0] - sum(t.dof for t in tracks)))
         m = M.shape[0]
         Phi = self.basis
         full_vecs = np.vstack([Phi @ vecs[:m], Phi @ vecs[m:]])
