@@ -371,8 +371,8 @@ def test_serialised_state_layout_is_read_and_written_from_python(fmu, tmp_path):
     blob = bytes(f.f.serializeFMUstate(st))
     d = decode_state(blob)
     assert d["s0"] == 0.0105 and d["torque_excitation"] == 300.0
-    assert d["time"] == pytest.approx(7e-3, abs=1e-15) and d["x"].size == 112  # 68 + 44 track
-    assert d["cache_h"] == 1e-3 and 0 < d["cache_cols"] <= 112 + 3  # the held-input map's progress
+    assert d["time"] == pytest.approx(7e-3, abs=1e-15) and d["x"].size == 80  # 68 + 12 track
+    assert d["cache_h"] == 1e-3 and 0 < d["cache_cols"] <= 80 + 3  # the held-input map's progress
     assert encode_state(d) == blob
     d["x"][0] += 1e-6  # a state changed from Python is taken by the FMU
     st2 = f.f.deSerializeFMUstate(encode_state(d))

@@ -155,12 +155,13 @@ def test_campbell_tracks_by_shape_through_crossings(full_campbell):
     assert tr.values.shape == (27, 9)  # 8 modes asked, completed to whole pairs
     assert tr.kinds[2] == "torsion"
     # each branch keeps its shape from speed to speed: the lightly damped tracks (|Re| < Im
-    # at every speed) with MAC > 0.95 (smallest 0.960); the tracks that the creep overdamps
-    # somewhere (1st vertical bending on the track states, torsion at low speed) change
-    # shape with speed, measured 0.511 and 0.978
+    # at every speed) with MAC > 0.95 (smallest 0.960); the track the creep overdamps at low
+    # speed (torsion) changes shape with speed, measured 0.979.  The 1st vertical bending on
+    # the track states continues through 145 km/h, where its pole is classified ``track``
+    # (sweep.TRACK_PENALTY), with MAC 0.964
     light = np.all(np.abs(tr.values.real) < tr.values.imag, axis=0)
-    assert light.sum() == 7 and tr.mac_min[light].min() > 0.95
-    assert tr.mac_min[~light].min() > 0.5
+    assert light.sum() == 8 and tr.mac_min[light].min() > 0.95
+    assert tr.mac_min[~light].min() > 0.9
     # ... while branches cross: the order by frequency is not the same at both ends
     assert list(np.argsort(tr.values[0].imag)) != list(np.argsort(tr.values[-1].imag))
 

@@ -164,7 +164,7 @@ def test_wheelset_on_track_against_the_exact_track(default_matrices):
 
 def test_track_softens_the_wheel_support(default_matrices):
     """Rigid track (Hertz spring alone): lowest vertical oscillating pole 261 Hz; on the
-    ballasted track (states) 214.5 Hz, the exact track's pole; statically the wheel sees
+    ballasted track (states) 213.8 Hz, the exact track's pole; statically the wheel sees
     61 MN/m instead of 1.46 GN/m.  (The old second-order point form put this pole at
     143.6 Hz: its −m_R ω² had turned the track into a mass at these frequencies.)"""
     S = default_matrices
@@ -180,11 +180,11 @@ def test_track_softens_the_wheel_support(default_matrices):
     params = rail_preset("full", normal_load_coupling=False)
     ballasted = lowest_vertical(params)
     assert rigid.imag_hz == pytest.approx(261.18, abs=0.01)
-    assert ballasted.imag_hz == pytest.approx(214.50, abs=0.01)
+    assert ballasted.imag_hz == pytest.approx(213.79, abs=0.01)
     exact = _exact_track_pole(S, params, op, ballasted)
     assert abs(ballasted.imag_hz / exact.imag - 1) < 0.005
     assert abs(ballasted.real_hz / exact.real - 1) < 0.05
-    assert lowest_vertical(rail_preset("full")).imag_hz == pytest.approx(214.57, abs=0.01)
+    assert lowest_vertical(rail_preset("full")).imag_hz == pytest.approx(213.86, abs=0.01)
     c = contact_constants(S, rail_preset("full"))
     assert c.rail_stiffness[0] == pytest.approx(c.hertz[0].stiffness)  # k_R: Hertz alone
     assert c.tracks[0].wheel_stiffness([0.0])[0].real == pytest.approx(6.07e7, rel=1e-3)

@@ -47,8 +47,21 @@ def test_realisation_matches_the_exact_track_on_the_band(name):
 
 def test_default_track_states_and_error():
     real = track_realisation(TRACK, KH)
-    assert real.dof == 11 and real.states == 22
-    assert _error(real, TRACK, DENSE).max() == pytest.approx(2.65e-3, rel=0.02)
+    assert real.fitted and real.dof == 3 and real.states == 6
+    assert _error(real, TRACK, DENSE).max() == pytest.approx(4.30e-3, rel=0.02)
+
+
+@pytest.mark.parametrize("name", ["default", "soft ballast"])
+def test_projection_alone_meets_the_tolerance_with_more_states(name):
+    """The fallback (projection, greedy samples): within the tolerance too, with more
+    coordinates than the fitted network (11 against 3 for the default track)."""
+    track = TRACKS[name]
+    proj, net = track_realisation(track, KH, network=False), track_realisation(track, KH)
+    assert not proj.fitted and proj.dof > net.dof
+    assert _error(proj, track, DENSE).max() < 0.01
+    # the two realisations, built differently, agree with each other on the band
+    rel = np.abs(proj.wheel_stiffness(DENSE) / net.wheel_stiffness(DENSE) - 1)
+    assert rel.max() < 2 * 5e-3
 
 
 def test_exact_stiffness_is_the_closed_form():
@@ -97,7 +110,7 @@ def test_cli_track_receptance_json(capsys):
     assert main(["track-receptance", "--json", "--freqs-hz", "20", "57.8", "300"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert {"frequencies_hz", "exact", "model", "max_relative_error", "states"} <= set(out)
-    assert out["frequencies_hz"] == [20.0, 57.8, 300.0] and out["states"] == 22
+    assert out["frequencies_hz"] == [20.0, 57.8, 300.0] and out["states"] == 6
     exact = [complex(*z) for z in out["exact"]]
     assert exact[1] == pytest.approx(1 / in_series(KH, track_point_stiffness(TRACK, 2j * np.pi * 57.8)),
                                      rel=1e-3)
@@ -105,10 +118,31 @@ def test_cli_track_receptance_json(capsys):
     # the track flags reach the realisation
     assert main(["track-receptance", "--json", "--track-ballast-stiffness", "1e7"]) == 0
     soft = json.loads(capsys.readouterr().out)
-    assert soft["states"] == 30 and len(soft["frequencies_hz"]) == 100
+    assert soft["states"] == 6 and len(soft["frequencies_hz"]) == 100
 
 
 def test_cli_track_receptance_errors(capsys):
     assert main(["track-receptance", "--freqs-hz", "0", "--rigid-track"]) == 2
     err = capsys.readouterr().err
     assert "--freqs-hz 0.0: must be a finite frequency > 0 Hz" in err and "--rigid-track" in err
+
+
+def test_network_fit_recovers_a_known_network():
+    """fit_network on the response of a known passive 3-coordinate network, from a start 30 %
+    off: the fitted network has that response (to 1e-7) and exact statics."""
+    from wheelset_model.rail.track_fit import condensed_stiffness, fit_network
+
+    rng = np.random.default_rng(3)
+    A = [rng.normal(size=(3, 3)) for _ in range(3)]
+    scale = (50.0, 2e4, 1e8)  # kg, N·s/m, N/m
+    true = [s * (a @ a.T + 0.5 * np.eye(3)) for s, a in zip(scale, A)]
+    f = np.geomspace(1.0, 500.0, 200)
+    kw = in_series(KH, condensed_stiffness(*true, f))
+    static = 1.0 / np.linalg.inv(true[2])[0, 0]
+    start = [X * (1.0 + 0.3 * rng.uniform(-1, 1, size=(3, 3))) for X in true]
+    start = [0.5 * (X + X.T) + 0.3 * np.abs(X).max() * np.eye(3) for X in start]
+    assert np.abs(in_series(KH, condensed_stiffness(*start, f)) / kw - 1).max() > 0.05
+    M, C, K, err = fit_network(start, KH, f, kw, static)
+    assert err < 1e-7
+    assert 1.0 / np.linalg.inv(K)[0, 0] == pytest.approx(static, rel=1e-12)
+    assert min(np.linalg.eigvalsh(X).min() for X in (M, C, K)) >= -1e-9 * np.abs(K).max()

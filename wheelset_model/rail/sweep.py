@@ -239,14 +239,23 @@ def rest_modes(matrices: SystemMatrices, count: int = 8):
 #: [1]: the reduction's static shapes bring poles near 170 kHz whose wheel-local shapes can
 #: resemble a stub-bending mode on a soft track more than its own pole does.
 CANDIDATE_SPAN = 10.0
+#: A pole of kind ``track`` continues a branch only where its MAC exceeds that of every
+#: wheelset pole by this much [1]: where a wheel mode couples strongly to the track its
+#: classification can change along the sweep while its shape continues (the 1st vertical
+#: bending on the default track at 145 km/h: MAC 0.995 to the pole now called ``track``,
+#: 0.632 to the nearest wheelset pole), but a track pole must not capture an overdamped
+#: branch whose shape it resembles (the torsion at 10 → 17.5 km/h: 0.987 to a track pole,
+#: 0.979 to its own continuation).
+TRACK_PENALTY = 0.25
 
 
 def _candidates(result: PoleResult, f_max: float = np.inf):
-    """Every pole of the wheelset (neither rigid nor the track's own) in the upper half-plane
-    with |λ|/2π <= ``f_max`` [Hz], overdamped ones included."""
-    ps = [p for p in result.poles if p.kind not in ("rigid", "track") and p.imag_hz >= 0
+    """Every pole but the rigid ones in the upper half-plane with |λ|/2π <= ``f_max`` [Hz],
+    overdamped ones included, and the mask of those of kind ``track``."""
+    ps = [p for p in result.poles if p.kind != "rigid" and p.imag_hz >= 0
           and abs(p.value) / (2 * np.pi) <= f_max]
-    return ps, np.column_stack([p.shape.ravel() for p in ps])
+    return ps, np.column_stack([p.shape.ravel() for p in ps]), \
+        np.array([p.kind == "track" for p in ps])
 
 
 def track_poles(results: list[PoleResult], parameter, label: str, count: int = 8,
@@ -269,13 +278,14 @@ def track_poles(results: list[PoleResult], parameter, label: str, count: int = 8
         Undamped modes to track (:func:`rest_modes`): every one gets a track over the whole
         sweep, whether it oscillates or is overdamped at the first point.
     """
-    ps, shapes = _candidates(results[0])
+    ps, shapes, _ = _candidates(results[0])
     top = max(m.frequency_hz for m in reference) if reference is not None else \
         max((p.imag_hz for p in ps if p.imag_hz > abs(p.real_hz)), default=np.inf)
     f_max = CANDIDATE_SPAN * top
-    ps, shapes = _candidates(results[0], f_max)
+    ps, shapes, on_track = _candidates(results[0], f_max)
     if reference is None:
-        first = [k for k, p in enumerate(ps) if p.imag_hz > abs(p.real_hz)][:count]
+        first = [k for k, p in enumerate(ps) if p.imag_hz > abs(p.real_hz)
+                 and not on_track[k]][:count]
         kinds, planes = tuple(ps[k].kind for k in first), tuple(ps[k].plane for k in first)
         prev, names, rest = shapes[:, first], (), ()
     else:
@@ -285,9 +295,9 @@ def track_poles(results: list[PoleResult], parameter, label: str, count: int = 8
     vals, mac_min = [], np.ones(prev.shape[1])
     for i, r in enumerate(results):
         if i:
-            ps, shapes = _candidates(r, f_max)
+            ps, shapes, on_track = _candidates(r, f_max)
         m = mac(prev, shapes)
-        rows, cols = linear_sum_assignment(-m)
+        rows, cols = linear_sum_assignment(-(m - TRACK_PENALTY * on_track[None, :]))
         order = cols[np.argsort(rows)]
         if i or reference is None:
             mac_min = np.minimum(mac_min, m[np.arange(len(order)), order])

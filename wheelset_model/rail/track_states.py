@@ -16,11 +16,18 @@ not rational in λ, so a state-space model needs a realisation.  Ours is built i
 
 2. **Projection on a few vectors.**  The rail DOF under the wheel stays a physical coordinate
    (its static constraint mode); the interior is spanned by the real and imaginary parts of the
-   track's responses to a unit force at the wheel at sample frequencies, chosen greedily where
-   the error is largest until the dynamic stiffness at the wheel in series with the Hertz
-   spring, K_w(iω) = [1/k_H + 1/K_T(iω)]⁻¹, matches the exact one within ``tolerance`` over
-   the band.  The projection is a congruence of symmetric positive (semi-)definite M, C, K,
-   so the realisation is stable and passive by construction (checked: Im K_w(iω) ≥ 0).
+   track's responses to a unit force at the wheel at sample frequencies.  A congruence of
+   symmetric positive (semi-)definite M, C, K: stable and passive by construction.
+
+3. **A passive network fitted to the exact track** (:mod:`~wheelset_model.rail.track_fit`):
+   with r coordinates, r = 2, 3, …, the projection on r − 1 response vectors is the start of a
+   least-squares fit of M, C, K themselves (as products of triangular factors: symmetric
+   positive semi-definite, so passive and stable, whatever the fit does) to the dynamic
+   stiffness at the wheel in series with the Hertz spring, K_w(iω) = [1/k_H + 1/K_T(iω)]⁻¹,
+   and the smallest r whose error is within ``tolerance`` on the band is kept: 3 coordinates
+   for the default track (0.43 %) where the projection alone needs 11 (0.27 %).  Should no
+   network up to :data:`MAX_NETWORK_DOF` meet it, the projection with samples chosen greedily
+   where the error is largest, until the tolerance is met, is the realisation.
 
 All units SI: masses [kg], dampers [N·s/m], springs [N/m], frequencies [Hz] where named so.
 """
@@ -37,6 +44,7 @@ import scipy.sparse.linalg as spla
 
 from wheelset_model.axle.track import TrackParameters
 from wheelset_model.rail.track import in_series, track_point_stiffness, track_wavenumber
+from wheelset_model.rail.track_fit import condensed_stiffness, fit_network
 from wheelset_model.errors import WheelsetError
 
 #: Band over which the realisation must match the exact track [Hz] (our modes: 57–400 Hz).
@@ -49,6 +57,10 @@ GRID_POINTS = 400
 MAX_SAMPLES = 40
 #: Longest half track modelled [m].
 MAX_LENGTH = 400.0
+#: Most coordinates of a fitted network (step 3) before the projection alone is taken.
+MAX_NETWORK_DOF = 6
+#: Start frequencies of the fits [Hz]: the projection on the responses at f, 2.3 f, 5.1 f.
+NETWORK_STARTS_HZ = (12.0, 69.0, 167.0)
 
 
 def _hermite(h: float):
@@ -151,9 +163,11 @@ class TrackRealisation:
     hertz_stiffness : float
         k_H [N/m] the realisation was fitted with (in series, as the wheel sees it).
     samples_hz : tuple of float
-        Sample frequencies of the projection [Hz].
+        Sample frequencies of the projection [Hz] (of the fit's start, for a network).
     max_relative_error : float
         max |K_w,model − K_w,exact| / |K_w,exact| on the band [1].
+    fitted : bool
+        A fitted network (module docstring, step 3); False: the projection (step 2).
     """
 
     M: np.ndarray
@@ -162,6 +176,7 @@ class TrackRealisation:
     hertz_stiffness: float
     samples_hz: tuple
     max_relative_error: float
+    fitted: bool = False
 
     @property
     def dof(self) -> int:
@@ -175,19 +190,11 @@ class TrackRealisation:
 
     def track_stiffness(self, freqs_hz) -> np.ndarray:
         """K_T(iω) of the realisation at ``freqs_hz`` [Hz]; [N/m]."""
-        return _condensed(self.M, self.C, self.K, freqs_hz)
+        return condensed_stiffness(self.M, self.C, self.K, freqs_hz)
 
     def wheel_stiffness(self, freqs_hz) -> np.ndarray:
         """K_w(iω) = [1/k_H + 1/K_T(iω)]⁻¹ of the realisation [N/m]."""
         return in_series(self.hertz_stiffness, self.track_stiffness(freqs_hz))
-
-
-def _condensed(M, C, K, freqs_hz) -> np.ndarray:
-    """Dynamic stiffness at DOF 0, 1/[D(iω)⁻¹]_00 with D = K + iωC − ω²M [N/m]."""
-    w = 2 * np.pi * np.atleast_1d(np.asarray(freqs_hz, float))[:, None, None]
-    rhs = np.zeros((w.shape[0], M.shape[0], 1))
-    rhs[:, 0] = 1.0
-    return 1.0 / np.linalg.solve(K + 1j * w * C - w * w * M, rhs)[:, 0, 0]
 
 
 def _response(M, C, K, psi, f):
@@ -227,7 +234,7 @@ def _fit(track, kH, tolerance, band, length, elements):
     vecs = [v for f in samples for v in _response(Mf, Cf, Kf, psi, f)]
     while True:
         Mr, Cr, Kr = _project(Mf, Cf, Kf, _basis(psi, vecs))
-        err = np.abs(in_series(kH, _condensed(Mr, Cr, Kr, grid)) - exact) / np.abs(exact)
+        err = np.abs(in_series(kH, condensed_stiffness(Mr, Cr, Kr, grid)) - exact) / np.abs(exact)
         worst = int(np.argmax(err))
         done = err[worst] <= tolerance
         if done or len(samples) >= MAX_SAMPLES or grid[worst] in samples:
@@ -238,9 +245,32 @@ def _fit(track, kH, tolerance, band, length, elements):
         vecs += _response(Mf, Cf, Kf, psi, samples[-1])
 
 
+def _network(track, kH, tolerance, band, length, elements):
+    """The smallest fitted network within ``tolerance`` (step 3), or None."""
+    Mf, Cf, Kf = track_fe_matrices(track, length, elements)
+    psi = np.r_[1.0, spla.spsolve(Kf[1:, 1:].tocsc(), -Kf[1:, 0].toarray().ravel())]
+    grid = np.geomspace(band[0], band[1], GRID_POINTS)
+    exact = in_series(kH, exact_track_stiffness(track, grid))
+    static = float(track_point_stiffness(track, 0.0).real)
+    responses = {}
+    for dof in range(2, MAX_NETWORK_DOF + 1):
+        for f0 in NETWORK_STARTS_HZ:
+            freqs = (f0, 2.3 * f0, 5.1 * f0)[:dof // 2]
+            for f in freqs:
+                if f not in responses:
+                    responses[f] = _response(Mf, Cf, Kf, psi, f)
+            vecs = [v for f in freqs for v in responses[f]][:dof - 1]
+            M, C, K, err = fit_network(_project(Mf, Cf, Kf, _basis(psi, vecs)), kH, grid,
+                                       exact, static)
+            if err <= tolerance:
+                return TrackRealisation(M, C, K, float(kH), freqs, err, fitted=True)
+    return None
+
+
 @functools.lru_cache(maxsize=32)
 def track_realisation(track: TrackParameters, hertz_stiffness: float,
-                      tolerance: float = TOLERANCE, band_hz: tuple = BAND_HZ) -> TrackRealisation:
+                      tolerance: float = TOLERANCE, band_hz: tuple = BAND_HZ,
+                      network: bool = True) -> TrackRealisation:
     """The reduced track under one wheel (module docstring), fitted until K_w matches the exact
     one within ``tolerance`` on ``band_hz``; cached per track.
 
@@ -253,6 +283,8 @@ def track_realisation(track: TrackParameters, hertz_stiffness: float,
         Largest relative error of K_w(iω) on the band [1].
     band_hz : (float, float)
         Frequency band [Hz].
+    network : bool
+        Fit a network (step 3) first; False: the projection alone (step 2).
 
     Raises
     ------
@@ -264,8 +296,12 @@ def track_realisation(track: TrackParameters, hertz_stiffness: float,
     if not (np.isfinite(hertz_stiffness) and hertz_stiffness > 0):
         raise WheelsetError([f"hertz_stiffness = {hertz_stiffness!r} N/m: must be > 0"],
                             "track states")
-    real, ok = _fit(track, hertz_stiffness, tolerance, tuple(band_hz),
-                    *track_mesh(track, tuple(band_hz)))
+    mesh = track_mesh(track, tuple(band_hz))
+    real = _network(track, hertz_stiffness, tolerance, tuple(band_hz), *mesh) if network \
+        else None
+    ok = real is not None
+    if not ok:
+        real, ok = _fit(track, hertz_stiffness, tolerance, tuple(band_hz), *mesh)
     if not ok:
         raise WheelsetError([f"the track states reach {real.max_relative_error:.2%} on "
                              f"{band_hz[0]:g}-{band_hz[1]:g} Hz with {MAX_SAMPLES} sample "
