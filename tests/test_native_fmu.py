@@ -353,8 +353,8 @@ def test_fmu_poles_on_the_native_fmu_give_the_direct_poles(fmu):
     from wheelset_model.analysis.identification import compare_fmu_poles
     from wheelset_model.errors import WheelsetError
 
-    # the one-step map is the order-5 rational step: with substeps of 1/3 ms it was 2.8e-6 off
-    # at the 214.6 Hz vertical mode on the track (|λ|·h_s = 0.36), hence 0.2 ms
+    # the one-step map is the order-5 rational step: with substeps of 1/3 ms (two of 0.25 ms in
+    # the identification's 0.5 ms step) it is 2.8e-6 off, hence 0.2 ms (2.3e-7)
     cmp = compare_fmu_poles(fmu, {"s0": 0.009, "v": 40 / 3.6, "preset": "full"})
     assert len(cmp.direct) >= 6 and cmp.max_relative_error <= 1e-6, cmp.table()
     with pytest.raises(WheelsetError, match="built with preset = 'full'"):
