@@ -271,17 +271,27 @@ def test_eigenvalues_in_c_equal_lapack(core_lib):
 # -- the integrator -----------------------------------------------------------------------------
 
 def test_rational_approximation_order_and_stability():
-    g, _ = method.restricted_approximation(method.ORDER)
-    c = method.partial_fractions(method.ORDER, g)
+    import math
+
+    k = method.ORDER
+    g, p = method.restricted_approximation(k)
+    c = method.partial_fractions(k, g)
     z = np.array([0.3 + 0.2j, -2.0, 1j, -50 + 3j])
     R = sum(cj / (1 - g * z) ** (j + 1) for j, cj in enumerate(c))
-    np.testing.assert_allclose(R, method.stability(z, method.ORDER, g), rtol=1e-12)
-    errs = [abs(method.stability(x, method.ORDER, g) - np.exp(x)) for x in (0.05, 0.025)]
-    assert errs[0] / errs[1] == pytest.approx(2 ** (method.ORDER + 1), rel=0.05)  # order 5
+    np.testing.assert_allclose(R, method.stability(z, k, g), rtol=1e-12)
+    # order k: the series of e^z (1 - γz)^k equals P(z) through z^(k-1) by construction, its
+    # z^k coefficient vanishes (γ's condition), the z^(k+1) one does not (so not order k + 1)
+    q = [math.comb(k, j) * (-g) ** j for j in range(k + 1)]
+    series = np.convolve([1.0 / math.factorial(j) for j in range(k + 2)], q)[:k + 2]
+    np.testing.assert_allclose(series[:k], p, rtol=1e-13, atol=1e-15)
+    assert abs(series[k]) < 1e-13 and abs(series[k + 1]) > 1e-6
+    x = 0.1  # and the error e^x - R(x) is that term's (measured 1.22 times it: the next terms)
+    assert abs(np.exp(x) - method.stability(x, k, g)) == pytest.approx(
+        abs(series[k + 1]) * x ** (k + 1), rel=0.3)
     y = np.linspace(0, 1e4, 200001)
-    assert np.abs(method.stability(1j * y, method.ORDER, g)).max() <= 1 + 1e-12  # A-stable
-    assert abs(method.stability(-1e9, method.ORDER, g)) < 1e-8  # L-stable
-    assert method.substeps(1e-3) == 5 and method.substeps(1e-4) == 1  # substeps of 0.2 ms
+    assert np.abs(method.stability(1j * y, k, g)).max() <= 1 + 1e-12  # A-stable
+    assert abs(method.stability(-1e12, k, g)) < 1e-10  # L-stable: R(z) ~ 1/z
+    assert method.substeps(1e-3) == 2 and method.substeps(1e-4) == 1  # substeps of 0.5 ms
 
 
 def test_the_reports_check_against_exact_zoh(native_fmus):

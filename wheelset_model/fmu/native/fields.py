@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from wheelset_model.fmu.native.method import (MAX_SUBSTEP, ORDER, partial_fractions,
-                                              restricted_approximation)
+from wheelset_model.fmu.native.method import (MAX_SUBSTEP, NONLINEAR_ORDER, ORDER,
+                                              partial_fractions, restricted_approximation)
 from wheelset_model.fmu.native.data import NativeModel, PoleScan
 from wheelset_model.rail.nonlinear import MAX_CONTACT_RATE_STEP
 from wheelset_model.rail.nonlinear import MAX_SUBSTEP as NONLINEAR_SUBSTEP
@@ -34,11 +34,14 @@ DUPLICATE_TOLERANCE = 1e-9
 UNDECIDED_MARGIN = 1.0
 
 
-def model_fields(nm: NativeModel, scan: PoleScan, max_substep: float = MAX_SUBSTEP) -> dict:
+def model_fields(nm: NativeModel, scan: PoleScan, max_substep: float = MAX_SUBSTEP,
+                 order: int = ORDER) -> dict:
     """``wsn_model`` field name -> value (int, float, the law's four numbers as a tuple, or an
-    array for a pointer field), for ``nm`` and its pole scan; ``max_substep`` [s] of the
-    linear step (``method.MAX_SUBSTEP`` in the native FMU)."""
-    gamma, _ = restricted_approximation(ORDER)
+    array for a pointer field), for ``nm`` and its pole scan; ``max_substep`` [s] and
+    ``order`` of the linear step (``method.MAX_SUBSTEP`` and ``method.ORDER`` in the native
+    FMU)."""
+    gamma, _ = restricted_approximation(order)
+    nl_gamma, _ = restricted_approximation(NONLINEAR_ORDER)
     law = nm.law
     Bz0 = np.array([X @ scan.zero_vector for X in (nm.B0, nm.B_b11, nm.B_lat, nm.B_N, nm.B_G)])
     return {
@@ -47,8 +50,9 @@ def model_fields(nm: NativeModel, scan: PoleScan, max_substep: float = MAX_SUBST
         "C_fixed": nm.C_fixed, "C_kin": nm.C_kin, "C_creep": nm.C_creep, "C_normal": nm.C_normal,
         "law": (law["a"], law["b"], law["c"], law["rho"]), "normal_load": nm.normal_load,
         "spin_per_speed": nm.spin_per_speed, "min_speed": float(MIN_SPEED),
-        "max_substep": float(max_substep), "order": ORDER, "gamma": gamma,
-        "fractions": partial_fractions(ORDER, gamma),
+        "max_substep": float(max_substep), "order": order, "gamma": gamma,
+        "fractions": partial_fractions(order, gamma), "nl_order": NONLINEAR_ORDER,
+        "nl_gamma": nl_gamma, "nl_fractions": partial_fractions(NONLINEAR_ORDER, nl_gamma),
         "stability_tolerance": float(STABILITY_TOLERANCE), "track_radius": scan.track_radius,
         "has_zero": int(scan.has_zero), "zero_separation": ZERO_SEPARATION,
         "duplicate_tolerance": DUPLICATE_TOLERANCE, "undecided_margin": UNDECIDED_MARGIN,

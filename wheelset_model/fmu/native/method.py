@@ -14,10 +14,14 @@ One real pole means one factorisation per step; with the second-order structure 
 ``R(z) = Σ_j c_j (1 − γz)^{−j}`` (:func:`partial_fractions`), a substep is k solves with that
 factorisation and no product with A.
 
-Chosen here: k = 5 and the A-stable root γ = 0.278053841136… (|R(iy)| ≤ 1 checked on a grid by
-:func:`restricted_approximation`).  Measured against the exact zero-order hold (tests and
-``docs/fmu.md``): about 3e-7 of each output's peak at h = 1 ms (N = 4) and 6e-7 at 0.1 ms
-(N = 1) for the ``full`` model with s0 and v changing at every step.
+Chosen here: k = 8 and the A-stable root γ = 0.234373159605… (|R(iy)| ≤ 1 checked on a grid by
+:func:`restricted_approximation`; orders 7 and 9–12 have no A-stable root), with substeps of
+0.5 ms: on the poles below 500 Hz of the ``full`` model over its operating grid the pole of
+R(hs·λ) is as near e^{hs·λ} as with k = 5 and 0.2 ms (3.2e-5 against 3.5e-5, relative) for
+16 solves per 1 ms step instead of 25.  The nonlinear contact, whose substeps are at most
+0.1 ms, keeps k = 5 (:data:`NONLINEAR_ORDER`).  Measured against the exact zero-order hold
+(tests and ``docs/fmu.md``) for the ``full`` model with s0 and v changing at every step: see
+``docs/fmu.md``.
 """
 
 from __future__ import annotations
@@ -27,10 +31,12 @@ import math
 import numpy as np
 
 #: Order k of the approximation.
-ORDER = 5
-#: Largest substep [s] (h = 1 ms takes 5 substeps: with the track states' 200-500 Hz modes three
-#: left the identified poles 2.8e-6 off at 214.6 Hz, where the native FMU promises 1e-6).
-MAX_SUBSTEP = 2.0e-4
+ORDER = 8
+#: Largest substep [s] (h = 1 ms takes 2 substeps).
+MAX_SUBSTEP = 5.0e-4
+#: Order of the nonlinear contact's substeps (at most 0.1 ms each, ``rail.nonlinear``: there
+#: order 5 is far below the contact's own splitting error, and 5 solves cost less than 8).
+NONLINEAR_ORDER = 5
 
 
 def laguerre_roots(k: int) -> np.ndarray:

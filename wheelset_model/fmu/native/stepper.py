@@ -37,6 +37,9 @@ SOURCES = ("wheelset_core.c", "wheelset_dense.c", "wheelset_contact.c", "wheelse
 #: Largest substep of the Python FMU's fast discretisation [s] (1 ms: six substeps; five kept
 #: 1e-6 until the track states brought modes of 200-500 Hz, then 1.22e-6 measured).
 MAX_SUBSTEP = 1.0e-3 / 6
+#: Order of its rational step (the native FMU's is :data:`~.method.ORDER`; this one is the
+#: order its 1e-6 was measured with).
+ORDER = 5
 _CTYPES = {"int": ctypes.c_int, "double": ctypes.c_double}
 
 
@@ -136,7 +139,7 @@ class NativeStepper:
                 ("wsn_stepper_forget", None, [vp])):
             getattr(lib, name).restype, getattr(lib, name).argtypes = res, args
         self._struct, self._arrays = model_struct()(), []
-        fields = model_fields(nm, scan, max_substep)
+        fields = model_fields(nm, scan, max_substep, ORDER)
         for name, value in fields.items():
             if isinstance(value, np.ndarray):
                 a = np.ascontiguousarray(value, float).ravel()

@@ -152,7 +152,8 @@ void wsn_candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
         wKv += tk[j] * c->s[NB + j];
     cplx a = c->sI - zz, b = wBv - wBz * c->zv + zz, q = wKv + wBz * c->zv;
     cplx disc = csqrt(b * b - 4.0 * a * q);
-    cplx r1 = (-b + disc) / (2.0 * a), r2 = (-b - disc) / (2.0 * a);
+    cplx inv2a = conj(a) / (2.0 * abs2(a)); /* 1/(2a) without a complex division */
+    cplx r1 = (-b + disc) * inv2a, r2 = (-b - disc) * inv2a;
     cplx rho = abs2(r1 - c->lam) <= abs2(r2 - c->lam) ? r1 : r2;
     cplx f1 = (1.0 - rho) * c->zv, f2 = rho * (1.0 - rho) * c->zv, rho2 = rho * rho, rt[NB];
     for (int j = 0; j < NB; j++)
@@ -160,7 +161,7 @@ void wsn_candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
     double res = residual_norm2(m, rho2, f1, f2, rt, tk, c->v, c->Pv, w->Bz, md->z0);
     cplx d = 2.0 * rho * a + b; /* w^H Q~'(rho) v */
     c->lam = rho;
-    double ad = cabs(d);
+    double ad = sqrt(abs2(d)); /* (no hypot on the path of every step: |d| is far from overflow) */
     c->err = md->pole_safety * c->wnorm * sqrt(res) / (ad > 0 ? ad : 1e-300);
     if (!isfinite(c->err) || !isfinite(creal(rho)) || !isfinite(cimag(rho)))
         c->err = INFINITY;
@@ -190,7 +191,8 @@ void wsn_direct_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
     cplx zz = wz * zv, a = wsn_cdot(c->w, c->v, m) - zz;
     cplx b = wsn_cdot(c->w, Bv, m) - wBz * zv + zz, q = wsn_cdot(c->w, Kv, m) + wBz * zv;
     cplx disc = csqrt(b * b - 4.0 * a * q);
-    cplx r1 = (-b + disc) / (2.0 * a), r2 = (-b - disc) / (2.0 * a);
+    cplx inv2a = conj(a) / (2.0 * abs2(a)); /* 1/(2a) without a complex division */
+    cplx r1 = (-b + disc) * inv2a, r2 = (-b - disc) * inv2a;
     cplx rho = abs2(r1 - c->lam) <= abs2(r2 - c->lam) ? r1 : r2;
     double res = 0.0;
     for (size_t i = 0; i < m; i++) {

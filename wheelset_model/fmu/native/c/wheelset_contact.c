@@ -96,7 +96,7 @@ static void corrector_columns(const wsn_model *md, wsn_work *w, double hs)
         memset(col, 0, n * sizeof(double));
         for (size_t i = 0; i < m; i++)
             fu[i] = md->Fc[i * 2 + k];
-        wsn_substep(md, w, col, fu, hs, 1);
+        wsn_substep(md, w, col, fu, hs, 1, 1);
     }
     w->p2_h = hs;
 }
@@ -110,7 +110,7 @@ int wsn_step_nonlinear(const wsn_model *md, wsn_work *w, const double *x, const 
     size_t m = (size_t)md->m, n = 2 * m;
     int N = substep_count(md, w, x, h);
     double hs = h / N, *xs = w->t3, *a = w->t1, *fu = w->t4, f[2], fa[2], s[2];
-    if (w->h_lu != hs && wsn_factorise(md, w, hs) != 0)
+    if (w->h_lu != md->nl_gamma * hs && wsn_factorise(md, w, md->nl_gamma * hs) != 0)
         return -1;
     if (w->p2_h != hs)
         corrector_columns(md, w, hs);
@@ -127,7 +127,7 @@ int wsn_step_nonlinear(const wsn_model *md, wsn_work *w, const double *x, const 
             fu[i] = g;
         }
         memcpy(a, xs, n * sizeof(double));
-        wsn_substep(md, w, a, fu, hs, 0);
+        wsn_substep(md, w, a, fu, hs, 0, 1);
         if (!wsn_wheel_forces(md, w, a, fa, s))
             goto runaway;
         double d0 = fa[0] - f[0], d1 = fa[1] - f[1];

@@ -271,10 +271,10 @@ WSN_CLONES static void iteration_matrix(double *restrict s, double *restrict kp,
     }
 }
 
-int wsn_factorise(const wsn_model *md, wsn_work *w, double hs)
+int wsn_factorise(const wsn_model *md, wsn_work *w, double c)
 {
     size_t m = (size_t)md->m, k = m, ld = w->ld;
-    double c = md->gamma * hs, *a = w->S;
+    double *a = w->S;
     int *piv = w->piv;
     if (w->visc > 0.0) { /* the general system: I - c Ag (2m x 2m) */
         k = 2 * m;
@@ -294,23 +294,26 @@ int wsn_factorise(const wsn_model *md, wsn_work *w, double hs)
         a[i * ld + i] += 1.0;
     if (wsn_dense_invert(a, piv, k, ld) != 0)
         return -1;
-    w->h_lu = hs;
+    w->h_lu = c;
     return 0;
 }
 
 /* One substep hs of the rational approximation, in place:
  * R(hs A_aug) [y; tau; 1] = sum_j c_j (I - gamma hs A_aug)^-j [y; tau; 1] for the forcing
  * Bin fu held (ramp = 0: tau = 1 throughout) or rising as t/hs from 0 (ramp = 1: the j-th
- * solve sees tau_j = j gamma, the exact action of the nilpotent part). */
+ * solve sees tau_j = j gamma, the exact action of the nilpotent part).  nl: the nonlinear
+ * contact's approximation (md->nl_order ...) instead of the linear step's; the factorisation
+ * must be that of c = gamma hs of the one chosen (wsn_gamma). */
 void wsn_substep(const wsn_model *md, wsn_work *w, double *y, const double *fu, double hs,
-                 int ramp)
+                 int ramp, int nl)
 {
     size_t n = 2 * (size_t)md->m;
-    double c = md->gamma * hs, *acc = w->acc, *tmp = w->t2;
-    const double *cf = md->fractions;
+    double gamma = wsn_gamma(md, nl), c = gamma * hs, *acc = w->acc, *tmp = w->t2;
+    const double *cf = nl ? md->nl_fractions : md->fractions;
+    int order = nl ? md->nl_order : md->order;
     memset(acc, 0, n * sizeof(double));
-    for (int j = 0; j < md->order; j++) {
-        solve_stage(md, w, y, fu, ramp ? (j + 1) * md->gamma : 1.0, c, tmp);
+    for (int j = 0; j < order; j++) {
+        solve_stage(md, w, y, fu, ramp ? (j + 1) * gamma : 1.0, c, tmp);
         for (size_t i = 0; i < n; i++)
             acc[i] += cf[j] * y[i];
     }
@@ -321,7 +324,7 @@ void wsn_substep(const wsn_model *md, wsn_work *w, double *y, const double *fu, 
 static void step_map(const wsn_model *md, wsn_work *w, double *y, const double *fu, int N, double hs)
 {
     for (int sub = 0; sub < N; sub++)
-        wsn_substep(md, w, y, fu, hs, 0);
+        wsn_substep(md, w, y, fu, hs, 0, 0);
 }
 
 /* Column j of the step map [Phi Gamma] for the current model and step into col (n entries). */
@@ -373,7 +376,7 @@ int wsn_cache_restore(const wsn_model *md, wsn_work *w, double h, size_t cols)
         w->cache_cols = cols;
         return 0;
     }
-    if (w->h_lu != hs && wsn_factorise(md, w, hs) != 0)
+    if (w->h_lu != md->gamma * hs && wsn_factorise(md, w, md->gamma * hs) != 0)
         return -1;
     for (; w->cache_cols < cols; w->cache_cols++)
         map_column(md, w, w->cache_cols, N, hs, w->phi + w->cache_cols * n);
@@ -391,7 +394,7 @@ int wsn_step(const wsn_model *md, wsn_work *w, double *x, const double *u, doubl
         memcpy(w->y + n, u, WSN_INPUTS * sizeof(double));
         wsn_dense_colsum(w->phi, n, w->y, cols, y, n);
     } else {
-        if (w->h_lu != hs && wsn_factorise(md, w, hs) != 0)
+        if (w->h_lu != md->gamma * hs && wsn_factorise(md, w, md->gamma * hs) != 0)
             return -1;
         double *fu = w->t4; /* generalised input force F u (m entries) */
         for (size_t i = 0; i < m; i++) {

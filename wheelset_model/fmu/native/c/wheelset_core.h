@@ -54,6 +54,9 @@ typedef struct {
     int order;              /* k of the restricted rational approximation */
     double gamma;           /* its pole 1/gamma */
     const double *fractions;/* c_1..c_k: R(z) = sum_j c_j (1 - gamma z)^-j */
+    int nl_order;           /* the same three for the nonlinear contact's substeps */
+    double nl_gamma;
+    const double *nl_fractions;
     double stability_tolerance;
     double track_radius;    /* poles within this |lambda| are tracked [1/s] */
     int has_zero;           /* the model has a zero pole (free rotation) at every point */
@@ -111,7 +114,7 @@ typedef struct {
     unsigned serial;        /* counts wsn_prepare calls */
     double *C;              /* WSN_OUTPUTS x 2m, column-major */
     double y0[WSN_OUTPUTS];
-    double h_lu;            /* substep of the factorisation below (0: none) */
+    double h_lu;            /* c = gamma hs of the factorisation below (0: none) */
     double *S;              /* m x m, inverse of M + c B + c^2 K (columns of ld) */
     double *Kp;             /* the K of that factorisation, in columns of ld (the solves') */
     unsigned char zero_piece[8]; /* the model's B0..B_G, K0..K_spin pieces that are all zero */
@@ -161,7 +164,7 @@ void wsn_outputs(const wsn_model *md, const wsn_work *w, const double *x, double
 int wsn_poles(const wsn_model *md, wsn_work *w);
 int wsn_eigenvalues(double *a, int n, double *wr, double *wi);
 /* wheelset_core.c internals shared with wheelset_contact.c */
-int wsn_factorise(const wsn_model *md, wsn_work *w, double hs);
+int wsn_factorise(const wsn_model *md, wsn_work *w, double c);
 /* In-place inverse of the column-major m x m a (the step's Gauss-Jordan elimination); piv: m;
  * col: unused (the multipliers stay in their columns).  0, or -1 when a is singular. */
 /* Dense kernels (wheelset_dense.c), column-major with columns of ld >= m rows:
@@ -176,7 +179,9 @@ int wsn_invert(double *a, int *piv, size_t m, double *col);
 /* y = sum_j cols[:, j] x[j] (column-major, m rows, ncols columns) */
 void wsn_colsum(const double *cols, const double *x, size_t ncols, double *y, size_t m);
 void wsn_substep(const wsn_model *md, wsn_work *w, double *y, const double *fu, double hs,
-                 int ramp);
+                 int ramp, int nl);
+/* gamma of the linear step's approximation (nl = 0) or of the nonlinear contact's (nl = 1) */
+static inline double wsn_gamma(const wsn_model *md, int nl) { return nl ? md->nl_gamma : md->gamma; }
 /* wheelset_poles.c / wheelset_qep.c internals */
 void wsn_coefficients(const wsn_model *md, const wsn_work *w, double tb[5], double tk[3]);
 int wsn_q_factor(const wsn_model *md, wsn_work *w, double _Complex l);

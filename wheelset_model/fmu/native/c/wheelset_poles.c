@@ -131,7 +131,7 @@ static int tracked_maximum(const wsn_model *md, wsn_work *w, double *mr)
         cplx li = w->cand[i].lam;
         if (!isfinite(creal(li)) || !isfinite(cimag(li)))
             return -1;
-        double near = md->duplicate_tolerance * (1.0 + cabs(li));
+        double near = md->duplicate_tolerance * (1.0 + sqrt(abs2(li)));
         for (int j = i + 1; j < w->ncand; j++)
             if (abs2(li - w->cand[j].lam) <= near * near &&
                 wsn_reseed_candidate(md, w, &w->cand[i], &w->cand[j]) != 0)
