@@ -74,10 +74,10 @@ def test_cosimulation_verifies_the_design(wheelset_fmu, drive_fmu, design, s0, k
     assert np.all(res.relative_errors_linear < 0.01), res.to_dict()
     assert res.passed()
     # the identification returns the co-simulation's own discrete poles: the oscillating ones
-    # to 1e-3 (measured <= 1e-5) ... the real ones, which ERA separates less well in the
-    # 80 ms window, only to the 1 % agreement with the prediction above: with the track
-    # states' 44 more states the real pole of the lead and filters came out 1.05e-3 and
-    # 1.45e-3 off the discrete pole after a 5 ms pulse (was <= 4e-4; docs/control.md)
+    # to 1e-3 (measured <= 6e-6) ... the real ones, which ERA separates less well in the
+    # 80 ms window, only to the 1 % agreement with the prediction above: the real pole of the
+    # lead and filters came out 2.7e-4 / 3.5e-3 (nonlinear / linear contact) off the discrete
+    # pole with the 2 N·m identification pulse, 1.4e-2 with 0.2 N·m (docs/control.md)
     osc = res.oscillatory
     assert res.identification_errors()[osc].max() < 1e-3
     assert res.identification_errors(linear=True)[osc].max() < 1e-3

@@ -333,7 +333,7 @@ def verify_cosimulation(wheelset_fmu, drive_fmu, model, slip: float, speed: floa
                         drive: DriveParameters = DriveParameters(),
                         runner: Callable[[CosimSetup], CosimRecord] | None = None, *,
                         stop_time: float = 2.0, step: float = 1e-4, pulse: float = 2000.0,
-                        id_pulse: float = 0.2, id_step: float = 1e-5,
+                        id_pulse: float = 2.0, id_step: float = 1e-5,
                         id_duration: float = 0.08, id_sample: float = 2e-5,
                         open_loop: bool = True,
                         preset: str = "full") -> CosimVerification:
@@ -353,9 +353,9 @@ def verify_cosimulation(wheelset_fmu, drive_fmu, model, slip: float, speed: floa
         The run-away/decay run [s] and its communication step [s].
     pulse, id_pulse : float
         Motor-torque pulses over 5 ms [N·m]: the 2 s run (a peak slip deviation of some 1e-3)
-        and the identification runs (some 3e-7; applied over :data:`ID_PULSE_WIDTH` with the
-        same impulse, both signs with the nonlinear contact: ERA then sees the odd part,
-        :func:`~wheelset_model.analysis.cosim_poles.identify_poles`).
+        and the identification runs (some 3e-6, far above the records' last digit: they carry
+        the steady values; over :data:`ID_PULSE_WIDTH` with the same impulse, both signs with
+        the nonlinear contact: ERA sees the odd part, :func:`.cosim_poles.identify_poles`).
     id_step : float
         Communication step of the identification runs [s]; the explicit coupling (the drive
         torque comes one step late) shifts the poles in proportion to it
