@@ -357,6 +357,9 @@ def test_fmu_poles_on_the_native_fmu_give_the_direct_poles(fmu):
     # the identification's 0.5 ms step) it is 2.8e-6 off, hence 0.2 ms (2.3e-7)
     cmp = compare_fmu_poles(fmu, {"s0": 0.009, "v": 40 / 3.6, "preset": "full"})
     assert len(cmp.direct) >= 6 and cmp.max_relative_error <= 1e-6, cmp.table()
+    # beyond the adhesion peak, where the direct free-rotation pole is 1.4e-6 1/s, not 0
+    cmp = compare_fmu_poles(fmu, {"s0": 0.014, "v": 40 / 3.6, "preset": "full"})
+    assert len(cmp.direct) >= 6 and cmp.max_relative_error <= 1e-6, cmp.table()
     with pytest.raises(WheelsetError, match="built with preset = 'full'"):
         compare_fmu_poles(fmu, {"s0": 0.009, "v": 40 / 3.6, "preset": "paper"})
 

@@ -340,7 +340,10 @@ def compare_fmu_poles(fmu_path, start_values: dict, method: str = "linearise",
 
     start_values, built_in = split_constants(fmu_path, start_values)
     direct = below_quarter_nyquist(direct_poles({**start_values, **built_in}, model), dt)
-    direct = direct[np.abs(direct) > 1e-6]  # the free rotation λ = 0 has no relative error
+    from wheelset_model.analysis.drive_loop import ZERO_POLE
+
+    # the free rotation λ = 0 has no relative error (numerically up to 1.4e-6 1/s)
+    direct = direct[np.abs(direct) > ZERO_POLE]
     direct = direct[np.argsort(direct.imag + 1e-9 * np.abs(direct.real))]
     session = FmuSession(fmu_path, start_values, dt)
     try:
