@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wheelset_model.analysis.drive_loop import ZERO_POLE
 from wheelset_model.errors import WheelsetError
 from wheelset_model.rail.linear_model import INPUTS, OUTPUTS
 
@@ -340,10 +341,7 @@ def compare_fmu_poles(fmu_path, start_values: dict, method: str = "linearise",
 
     start_values, built_in = split_constants(fmu_path, start_values)
     direct = below_quarter_nyquist(direct_poles({**start_values, **built_in}, model), dt)
-    from wheelset_model.analysis.drive_loop import ZERO_POLE
-
-    # the free rotation λ = 0 has no relative error (numerically up to 1.4e-6 1/s)
-    direct = direct[np.abs(direct) > ZERO_POLE]
+    direct = direct[np.abs(direct) > ZERO_POLE]  # λ = 0 (free rotation; up to 1.4e-6 1/s here)
     direct = direct[np.argsort(direct.imag + 1e-9 * np.abs(direct.real))]
     session = FmuSession(fmu_path, start_values, dt)
     try:
