@@ -53,6 +53,9 @@ BAD = [
     ("torque_excitation", float("nan"), "torque_excitation = nan"),
     ("preset", "fast", "preset = 'fast': must be one of"),
     ("modes", 0, "modes = 0: must be an integer in [1, 200]"),
+    ("adhesion_scale", 0.0, "adhesion_scale = 0.0: must be in (0, 1.5]"),
+    ("adhesion_scale", 1.6, "adhesion_scale = 1.6: must be in (0, 1.5]"),
+    ("adhesion_scale", float("nan"), "adhesion_scale = nan: must be a finite number"),
 ]
 
 

@@ -24,7 +24,7 @@ from test_fmu_runs import Fmu  # noqa: E402
 #: core behind fast linear steps counts as exactly 0 (docs/fmu.md), unchanged by s0.
 INPUT_VALUES = {"s0": (0.0142, 0.0145), "v": (11.0, 11.5), "A": (0.0, 0.02),
                 "torque_excitation": (500.0, 700.0), "vertical_force_left": (800.0, 900.0),
-                "vertical_force_right": (0.0, -800.0)}
+                "vertical_force_right": (0.0, -800.0), "adhesion_scale": (1.0, 0.7)}
 
 
 def test_outputs_in_initialization_mode_are_real(wheelset_fmu, tmp_path):
@@ -144,6 +144,10 @@ def _mutations(data: bytes, rng: random.Random):
         lambda d: rt(d).__setitem__("v", -3.0),
         lambda d: rt(d).pop("A"),
         lambda d: rt(d).__setitem__("extra", 1),
+        lambda d: rt(d).__setitem__("adhesion_scale", 0.0),
+        lambda d: rt(d).__setitem__("adhesion_scale", 1.6),
+        lambda d: rt(d).pop("adhesion_scale"),
+        lambda d: d["values"].__setitem__("adhesion_scale", -0.4),
     ]
     yield from (edit(fn) for fn in fixed)
     yield data.replace(b'"time": ', b'"time": NaN, "t": ', 1)  # JSON with a NaN literal

@@ -178,3 +178,40 @@ def test_python_control_export(default_matrices, paper_model):
         for name, z in ref.items():
             got = H[OUTPUTS.index(name), INPUTS.index("torque_excitation"), k]
             assert abs(got - z) / abs(z) < 7e-7, (name, wk)
+
+
+@pytest.mark.parametrize("preset", ["paper", "full"])
+def test_adhesion_scale_equals_a_model_built_on_the_scaled_law(default_matrices, preset):
+    """adhesion_scale k: μ(s, v) times k.  Against a model built from scratch on the law with
+    a and c of eq 21 times k: the same matrices at an operating point, and a run of the
+    runtime with the scale switched on equals the independent model's run."""
+    from dataclasses import replace
+
+    from wheelset_model.rail.adhesion import AdhesionLaw, adhesion_coefficient
+
+    params = rail_preset(preset)
+    base = LinearWheelsetModel(default_matrices, params, modes=12)
+    law = params.adhesion
+    wet_law = AdhesionLaw(a=law.a * 0.4, b=law.b, c=law.c * 0.4, rho=law.rho)
+    wet = LinearWheelsetModel(default_matrices, replace(params, adhesion=wet_law), modes=12)
+    got, ref = base.with_adhesion_scale(0.4).at(0.012, V40), wet.at(0.012, V40)
+    for a, b in ((got.A, ref.A), (got.C, ref.C), (got.y0, ref.y0), (got.B, ref.B)):
+        np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-13 * np.abs(b).max())
+    assert got.y0[3] == pytest.approx(0.4 * params.normal_load
+                                      * adhesion_coefficient(0.012, V40, law), rel=1e-13)
+    assert base.with_adhesion_scale(1.0) is base
+    assert not np.allclose(base.at(0.012, V40).A, got.A)  # the scale acts
+    sim, ref_sim = CoSimulation(base, 0.012, V40, discretisation="exact"), CoSimulation(
+        wet, 0.012, V40, discretisation="exact")
+    sim.set_inputs(adhesion_scale=0.4, torque_excitation=500.0)
+    ref_sim.set_inputs(torque_excitation=500.0)
+    for _ in range(50):
+        sim.step(1e-3)
+        ref_sim.step(1e-3)
+    np.testing.assert_allclose(sim.state.x, ref_sim.state.x, rtol=1e-10,
+                               atol=1e-10 * np.abs(ref_sim.state.x).max())
+    assert sim.get_state().scale == 0.4
+    with pytest.raises(WheelsetError, match=r"adhesion_scale = 0: must be a number in \(0, 1.5\]"):
+        sim.set_inputs(adhesion_scale=0)
+    with pytest.raises(WheelsetError, match="adhesion_scale = 1.7"):
+        base.with_adhesion_scale(1.7)

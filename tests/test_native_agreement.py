@@ -97,6 +97,17 @@ def viscous_nonlinear(t, T):
     return {**speed_ramp(t, T), "A": 0.05}
 
 
+def wet_patch(t, T):
+    """A wet patch: adhesion_scale 1 → 0.4 at T/3, → 0.7 at 2T/3 (the rail drying), with s0,
+    v and the excitations of :func:`ramp` changing at every step."""
+    return {**ramp(t, T), "adhesion_scale": 1.0 if t < T / 3 else (0.4 if t < 2 * T / 3 else 0.7)}
+
+
+def wet_nonlinear(t, T):
+    """The wet patch of :func:`wet_patch` with the full adhesion law (:func:`speed_ramp`)."""
+    return {**speed_ramp(t, T), "adhesion_scale": wet_patch(t, T)["adhesion_scale"]}
+
+
 def run_both(path, tmp, preset, h, steps, inputs):
     first = inputs(0.0, steps * h)
     nat = FmuInstance(path, tmp, "n", **first)
@@ -134,6 +145,7 @@ CASES += [(p, h, "nonlinear") for p in ("full", "paper") for h in (1e-3, 1e-4)]
 CASES += [(p, 1e-3, "nonlinear_sweep") for p in ("full", "paper")]
 CASES += [(p, h, "viscous") for p in ("full", "paper") for h in (1e-3, 1e-4)]
 CASES += [(p, 1e-3, "viscous_nonlinear") for p in ("full", "paper")]
+CASES += [(p, 1e-3, c) for p in ("full", "paper") for c in ("wet", "wet_nonlinear")]
 
 
 @pytest.mark.parametrize("preset,h,case", CASES, ids=[f"{p}-{h:g}-{c}" for p, h, c in CASES])
@@ -143,11 +155,15 @@ def test_native_equals_exact_zero_order_hold(native_fmus, tmp_path, preset, h, c
                               {"ramp": ramp, "sweep": sweep, "slow": slow_crossing,
                                "braking": braking, "high_speed": high_speed,
                                "nonlinear": speed_ramp, "nonlinear_sweep": nonlinear_sweep,
-                               "viscous": viscous, "viscous_nonlinear": viscous_nonlinear}[case])
+                               "viscous": viscous, "viscous_nonlinear": viscous_nonlinear,
+                               "wet": wet_patch, "wet_nonlinear": wet_nonlinear}[case])
     err = np.abs(Yn[:, :-1] - Yp[:, :-1]).max(axis=0) / scales(Yp)
     assert err.max() <= 1e-5, dict(zip(OUTPUTS, err))
     assert np.abs(Yn[:, -1] - Yp[:, -1]).max() <= 1e-5  # max_pole_real [1/s]
     assert Sn == Sp
+    if case.startswith("wet"):  # the patch acts: the adhesion force drops to about 0.4
+        k = steps // 3
+        assert 0.35 < Yn[k + 1, 3] / Yn[k - 1, 3] < 0.45, (Yn[k - 1, 3], Yn[k + 1, 3])
     if case in ("sweep", "slow", "braking", "nonlinear_sweep"):  # across the boundary
         assert True in Sp and False in Sp
         assert Yp[:, -1].max() > 1.0
@@ -219,6 +235,12 @@ def test_adhesion_law_in_c_equals_python(core_lib):
                                              abs=1e-300)
             assert slope.value == pytest.approx(float(adhesion_slope(s, v, law)), rel=1e-13,
                                                 abs=1e-300)
+    wet = law.scaled(0.4)  # adhesion_scale: a and c scaled, so mu and its slope are 0.4 times
+    c_wet = Law(wet.a, wet.b * 3.6, wet.c, wet.rho)
+    for s in (-0.02, 0.005, 0.0137, 0.2):
+        core_lib.wsn_adhesion(ctypes.byref(c_wet), s, V40, ctypes.byref(mu), ctypes.byref(slope))
+        assert mu.value == pytest.approx(0.4 * float(adhesion_coefficient(s, V40, law)), rel=1e-14)
+        assert slope.value == pytest.approx(0.4 * float(adhesion_slope(s, V40, law)), rel=1e-13)
 
 
 def _eig_c(core_lib, A):

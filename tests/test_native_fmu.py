@@ -100,6 +100,9 @@ BAD = [
     ("torque_excitation", float("nan"), "torque_excitation = nan: must be a finite number"),
     ("rho_ad", 0.0, "rho_ad = 0: must be > 0"),
     ("contact_model", "cubic", "contact_model = 'cubic': must be one of"),
+    ("adhesion_scale", 0.0, "adhesion_scale = 0: must be in (0, 1.5]"),
+    ("adhesion_scale", 1.6, "adhesion_scale = 1.6: must be in (0, 1.5]"),
+    ("adhesion_scale", float("nan"), "adhesion_scale = nan: must be a finite number"),
 ]
 
 

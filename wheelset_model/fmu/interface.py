@@ -14,6 +14,7 @@ import numpy as np
 
 from wheelset_model.errors import WheelsetError
 from wheelset_model.rail.linear_model import DEFAULT_TORQUE_POSITION, INPUT_UNITS, INPUTS, OUTPUT_UNITS, OUTPUTS
+from wheelset_model.rail.adhesion import MAX_ADHESION_SCALE
 from wheelset_model.rail.terms import MIN_SPEED
 from wheelset_model.units import KMH_PER_MS
 from wheelset_model.material.modes import PAPER_FREEZING_FREQUENCY
@@ -104,13 +105,21 @@ _PAR = [
              "control, docs/performance.md) or 'exact' (recomputed at every new operating "
              "point)"),
 ]
-VARIABLES = tuple(_IN + _OUT + _PAR)
+#: Added after the first release: appended, so that every earlier value reference (the index in
+#: VARIABLES) keeps its meaning.
+_ADDED = [
+    Variable("adhesion_scale", "Real", "input", 1.0, "1",
+             f"rail condition: mu(s, v) of eqs 20-21 times this factor (1: the law as given, "
+             f"0.4: a wet or leafy patch), 0 < adhesion_scale <= {MAX_ADHESION_SCALE:g}"),
+]
+VARIABLES = tuple(_IN + _OUT + _PAR + _ADDED)
 BY_NAME = {v.name: v for v in VARIABLES}
 #: name -> unit, or (unit, display unit): the slave's ``UNITS`` (``fmu.build`` convention)
 UNITS = {v.name: ((v.unit, v.display_unit) if v.display_unit else v.unit)
          for v in VARIABLES if v.unit}
 #: FMU input name -> keyword of CoSimulation.set_inputs
-RUNTIME_INPUTS = {"s0": "s0", "v": "v", "A": "A", **{n: n for n in INPUTS}}
+RUNTIME_INPUTS = {"s0": "s0", "v": "v", "A": "A", "adhesion_scale": "adhesion_scale",
+                  **{n: n for n in INPUTS}}
 
 #: Output -> the inputs it depends on *directly* (at the same communication point), for the
 #: ModelStructure. y = C(v, s0) x + y0(s0, v) with D = 0 (linear_model): the excitations act
@@ -120,10 +129,12 @@ RUNTIME_INPUTS = {"s0": "s0", "v": "v", "A": "A", **{n: n for n in INPUTS}}
 #: operating point. tests/test_fmu_structure.py checks each entry both ways on the FMU.
 OUTPUT_DEPENDENCIES = {
     "wheel_twist": (), "slip_left": ("s0", "v"), "slip_right": ("s0", "v"),
-    "adhesion_force_left": ("s0", "v"), "adhesion_force_right": ("s0", "v"),
+    "adhesion_force_left": ("s0", "v", "adhesion_scale"),
+    "adhesion_force_right": ("s0", "v", "adhesion_scale"),
     "wheel_vertical_left": (), "wheel_vertical_right": (),
     "wheel_longitudinal_left": (), "wheel_longitudinal_right": (),
-    "max_pole_real": ("s0", "v", "A"), "stable": ("s0", "v", "A"),
+    "max_pole_real": ("s0", "v", "A", "adhesion_scale"),
+    "stable": ("s0", "v", "A", "adhesion_scale"),
 }
 
 
@@ -145,6 +156,9 @@ _RULES = {
     "v": (lambda x: x >= MIN_SPEED, f">= {MIN_SPEED:.6g} m/s (1 km/h); creep damping f_ij/v "
           "is unbounded at standstill"),
     "A": (lambda x: x >= 0, ">= 0 (0: elastic shaft)"),
+    "adhesion_scale": (lambda x: 0 < x <= MAX_ADHESION_SCALE,
+                       f"in (0, {MAX_ADHESION_SCALE:g}] (1: the law as given; mu(s, v) times "
+                       "this factor)"),
     "alpha": (lambda x: 0 < x < 1, "0 < alpha < 1"),
     "beta": (lambda x: x > 0, "> 0 [1/s]"),
     "N0": (lambda x: x >= 0, ">= 0 [N]"),
@@ -163,6 +177,7 @@ _RULES = {
 #: predicate that is True for an allowed float (NaN and ±inf fail); a value it refuses goes
 #: through :func:`check_value` for the message
 RUNTIME_CHECKS = {"s0": lambda x: abs(x) < 1.0, "v": lambda x: MIN_SPEED <= x < math.inf,
+                  "adhesion_scale": lambda x: 0.0 < x <= MAX_ADHESION_SCALE,
                   **{n: (lambda x: -math.inf < x < math.inf) for n in INPUTS}}
 
 
@@ -257,7 +272,7 @@ def build_simulation(values: dict, resources: str | None = None):
         sim = CoSimulation(lin, values["s0"], values["v"], values["A"],
                            contact_model=values.get("contact_model", "linear"),
                            discretisation=values.get("discretisation", "fast"))
-        sim.set_inputs(**{n: values[n] for n in INPUTS})
+        sim.set_inputs(adhesion_scale=values["adhesion_scale"], **{n: values[n] for n in INPUTS})
         if (values.get("discretisation", "fast"), values.get("contact_model", "linear")) == (
                 "fast", "linear"):  # the native FMU's C core steps it, made when first needed
             from wheelset_model.fmu.native.stepper import for_model
@@ -272,7 +287,7 @@ def pack_state(values: dict, sim) -> dict:
     if sim is not None:
         st = sim.get_state()
         rt = {"time": st.time, "x": st.x.tolist(), "s0": st.s0, "v": st.v, "A": st.A,
-              "u": st.u.tolist()}
+              "adhesion_scale": st.scale, "u": st.u.tolist()}
     return {"values": dict(values), "runtime": rt}
 
 
@@ -280,7 +295,7 @@ def unpack_state(sim, rt: dict) -> None:
     from wheelset_model.fmu.runtime import RuntimeState
 
     sim.set_state(RuntimeState(rt["time"], np.array(rt["x"], float), rt["s0"], rt["v"], rt["A"],
-                               np.array(rt["u"], float)))
+                               np.array(rt["u"], float), rt["adhesion_scale"]))
 
 
 def _finite_list(x, n: int | None) -> bool:
@@ -307,15 +322,17 @@ def state_problems(state, state_size: int | None = None) -> list[str]:
                  if (p := check_value(n, values[n], values))]
     if rt is None or problems:
         return problems
-    if not isinstance(rt, dict) or set(rt) != {"time", "x", "s0", "v", "A", "u"}:
-        return problems + ["FMU state: 'runtime' must have exactly time, x, s0, v, A, u"]
+    if not isinstance(rt, dict) or set(rt) != {"time", "x", "s0", "v", "A", "adhesion_scale",
+                                               "u"}:
+        return problems + ["FMU state: 'runtime' must have exactly time, x, s0, v, A, "
+                           "adhesion_scale, u"]
     if not _num(rt["time"]):
         problems.append(f"FMU state: time = {rt['time']!r}: must be a finite number")
     if not _finite_list(rt["x"], state_size):
         problems.append(f"FMU state: x must be a list of {state_size or 'some'} finite numbers")
     if not _finite_list(rt["u"], len(INPUTS)):
         problems.append(f"FMU state: u must be a list of {len(INPUTS)} finite numbers")
-    problems += [f"FMU state: runtime {p}" for n in ("s0", "v", "A")
+    problems += [f"FMU state: runtime {p}" for n in ("s0", "v", "A", "adhesion_scale")
                  if (p := check_value(n, rt[n], values))]
     return problems
 

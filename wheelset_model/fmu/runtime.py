@@ -23,6 +23,7 @@ import numpy as np
 from wheelset_model.stepping.discretisation import BoxStep, Discretiser, check_discretisation
 from wheelset_model.stepping.step_maps import outputs_of
 from wheelset_model.errors import WheelsetError
+from wheelset_model.rail.adhesion import check_adhesion_scale
 from wheelset_model.rail.linear_model import INPUTS, OUTPUTS, LinearWheelsetModel, OperatingModel
 from wheelset_model.rail.terms import MIN_SPEED, OperatingPoint
 from wheelset_model.units import KMH_PER_MS
@@ -30,6 +31,8 @@ from wheelset_model.units import KMH_PER_MS
 _INPUT_INDEX = {n: i for i, n in enumerate(INPUTS)}
 #: Operating models kept in the cache.
 CACHE_SIZE = 8
+#: Rail conditions (adhesion_scale values) whose models and discretisations are kept.
+CONDITIONS_KEPT = 4
 
 
 class Outputs(dict):
@@ -90,6 +93,7 @@ class RuntimeState:
     v: float
     A: float
     u: np.ndarray
+    scale: float = 1.0  # adhesion_scale [1]: μ(s, v) times this factor
 
 
 class CoSimulation:
@@ -105,23 +109,25 @@ class CoSimulation:
         actual slips, exponential substeps: :mod:`wheelset_model.stepping.nonlinear_integrator`).
     discretisation : str
         ``fast`` (default) or ``exact`` (:mod:`wheelset_model.stepping.discretisation`).
+
+    The rail condition ``adhesion_scale`` (μ(s, v) times a factor, :meth:`set_input`) is an
+    input like s0 and v.  The native core takes it at every step; the Python paths (exact,
+    boxes, nonlinear contact) keep one model, discretiser and integrator per value in use
+    (the last :data:`CONDITIONS_KEPT`): a rail condition that changes in steps (a wet patch)
+    costs one set-up per new value, as a new operating point does.
     """
 
     def __init__(self, model: LinearWheelsetModel, s0: float = 0.009,
                  v: float = 40.0 / KMH_PER_MS, A: float = 0.0, contact_model: str = "linear",
                  discretisation: str = "fast"):
-        self.model = model
-        self.discretiser = Discretiser(model, check_discretisation(discretisation))
-        self._nonlinear = None
-        if contact_model == "nonlinear":
-            from wheelset_model.rail.nonlinear import NonlinearWheelsetModel
-            from wheelset_model.stepping.nonlinear_integrator import NonlinearIntegrator
-
-            self._nonlinear = NonlinearIntegrator(NonlinearWheelsetModel(model),
-                                                  discretisation=discretisation)
-        elif contact_model != "linear":
+        if contact_model not in ("linear", "nonlinear"):
             raise WheelsetError([f"contact_model = {contact_model!r}: must be 'linear' or "
                                  "'nonlinear'"], "contact model")
+        self._contact, self._method = contact_model, check_discretisation(discretisation)
+        self._base = model
+        self._conditions: OrderedDict = OrderedDict()  # adhesion_scale -> its model's pieces
+        self._scale = None
+        self._condition(1.0)
         self._stepper = None  # the C core (fmu.native.stepper), or a factory of it, or None
         self._poles_view = None  # the stepper's poles at its current point (_native_poles)
         self._op_cache: OrderedDict = OrderedDict()
@@ -129,6 +135,39 @@ class CoSimulation:
         self._y = None  # ((s0, v, A), discretised model, y) after the last step
         self.state = RuntimeState(0.0, np.zeros(2 * model.m), s0, v, A, np.zeros(len(INPUTS)))
         self.operating_model()  # validates the initial point
+
+    # -- rail condition -------------------------------------------------------------------
+
+    def _condition(self, scale: float) -> None:
+        """Use the model, discretiser, integrator and operating-model cache of adhesion_scale
+        ``scale`` [1], made when first needed.
+
+        Raises
+        ------
+        WheelsetError
+            For a scale outside (0, 1.5] (:func:`~wheelset_model.rail.adhesion.
+            check_adhesion_scale`).
+        """
+        if scale == self._scale:
+            return
+        pieces = self._conditions.get(scale)
+        if pieces is None:
+            model = self._base.with_adhesion_scale(scale)  # raises for a bad scale
+            nonlinear = None
+            if self._contact == "nonlinear":
+                from wheelset_model.rail.nonlinear import NonlinearWheelsetModel
+                from wheelset_model.stepping.nonlinear_integrator import NonlinearIntegrator
+
+                nonlinear = NonlinearIntegrator(NonlinearWheelsetModel(model),
+                                                discretisation=self._method)
+            pieces = (model, Discretiser(model, self._method), nonlinear, OrderedDict())
+            self._conditions[scale] = pieces
+            if len(self._conditions) > CONDITIONS_KEPT:
+                self._conditions.popitem(last=False)
+        else:
+            self._conditions.move_to_end(scale)
+        self.model, self.discretiser, self._nonlinear, self._op_cache = pieces
+        self._scale, self._last = scale, None
 
     # -- operating point ------------------------------------------------------------------
 
@@ -146,13 +185,18 @@ class CoSimulation:
             self._op_cache.move_to_end(key)
         return om
 
-    def set_inputs(self, s0=None, v=None, A=None, **excitations) -> None:
-        """Set operating point [1, m/s, 1] and excitations (names of ``INPUTS``, SI).
+    def set_inputs(self, s0=None, v=None, A=None, adhesion_scale=None, **excitations) -> None:
+        """Set operating point [1, m/s, 1], rail condition ``adhesion_scale`` [1] and
+        excitations (names of ``INPUTS``, SI).
 
         Values are checked when the next step (or output) needs them; a non-finite
-        excitation is refused at once.
+        excitation or an adhesion_scale outside (0, 1.5] is refused at once.
         """
         st = self.state
+        if adhesion_scale is not None:
+            scale = check_adhesion_scale(adhesion_scale)
+            self._condition(scale)
+            st.scale = scale
         for name, val in excitations.items():
             if name not in INPUTS:
                 raise WheelsetError([f"{name}: unknown input (allowed: {', '.join(INPUTS)})"],
@@ -168,10 +212,13 @@ class CoSimulation:
             st.A = float(A)
 
     def set_input(self, name: str, value: float) -> None:
-        """Set one input (FMU name: ``s0``, ``v``, ``A`` or a name of ``INPUTS``; SI) that
-        the caller has checked: the per-step path of the FMU."""
+        """Set one input (FMU name: ``s0``, ``v``, ``A``, ``adhesion_scale`` or a name of
+        ``INPUTS``; SI) that the caller has checked: the per-step path of the FMU."""
         st = self.state
-        if name == "s0":
+        if name == "adhesion_scale":
+            self._condition(value)
+            st.scale = value
+        elif name == "s0":
             st.s0 = value
         elif name == "v":
             st.v = value
@@ -206,7 +253,7 @@ class CoSimulation:
         """Validate the operating point (as ``LinearWheelsetModel.at`` does) and prepare it (the
         elastic shaft: a viscoelastic one is discretised exactly, as ``fast`` always did)."""
         st = self.state
-        point = (st.s0, st.v, self._rho, st.A)
+        point = (st.s0, st.v, self._rho, st.A, st.scale)
         if point != stp.point:
             if not (abs(st.s0) < 1.0 and MIN_SPEED <= st.v < math.inf):
                 raise WheelsetError(OperatingPoint(st.s0, st.v).validate(),
@@ -253,7 +300,7 @@ class CoSimulation:
                                  "start of the step)"], "doStep")
         st.x = x
         st.time += h
-        self._y = ((st.s0, st.v, st.A), dm, y)
+        self._y = ((st.s0, st.v, st.A, st.scale), dm, y)
 
     def _advance(self, h: float):
         """(poles view, new state, outputs, finite) of a step h [s] from the current state."""
@@ -280,7 +327,7 @@ class CoSimulation:
         (these two are computed when first read)."""
         st = self.state
         cached = self._y
-        if cached is not None and cached[0] == (st.s0, st.v, st.A):
+        if cached is not None and cached[0] == (st.s0, st.v, st.A, st.scale):
             dm, y = cached[1], cached[2]
         elif st.A == 0.0 and self.native() is not None:  # the C core, a point not stepped yet
             stp = self._native_point(self.native())
@@ -301,14 +348,15 @@ class CoSimulation:
         """A deep copy of the state."""
         self._forget()
         st = self.state
-        return RuntimeState(st.time, st.x.copy(), st.s0, st.v, st.A, st.u.copy())
+        return RuntimeState(st.time, st.x.copy(), st.s0, st.v, st.A, st.u.copy(), st.scale)
 
     def set_state(self, state: RuntimeState) -> None:
         if state.x.shape != self.state.x.shape:
             raise WheelsetError([f"state has {state.x.size} entries, this model needs "
                                  f"{self.state.x.size}"], "setFMUstate")
+        self._condition(state.scale)
         self.state = RuntimeState(state.time, state.x.copy(), state.s0, state.v, state.A,
-                                  state.u.copy())
+                                  state.u.copy(), state.scale)
         self._y = None
         self._forget()
 
@@ -317,7 +365,7 @@ class CoSimulation:
         st = self.state
         self.state = RuntimeState(0.0, np.zeros_like(st.x), st.s0 if s0 is None else s0,
                                   st.v if v is None else v, st.A if A is None else A,
-                                  np.zeros_like(st.u))
+                                  np.zeros_like(st.u), st.scale)
         self._y = None
         self._forget()
 

@@ -70,6 +70,48 @@ class AdhesionLaw(Checked):
 
         return replace(self, rho=rho)
 
+    def scaled(self, scale: float) -> "AdhesionLaw":
+        """The law with μ(s, v) times ``scale`` [1] (a rail condition: 0.4 for a wet or leafy
+        patch): ``a`` and ``c`` of eq 21 times ``scale``, so μ and every term made from it
+        (dμ/ds, the adhesion damping b11 of eq 28, μ0 of the normal-load terms) scale alike;
+        ``scale = 1`` returns this law.
+
+        Raises
+        ------
+        WheelsetError
+            For a scale outside (0, :data:`MAX_ADHESION_SCALE`].
+        """
+        check_adhesion_scale(scale)
+        if scale == 1.0:
+            return self
+        from dataclasses import replace
+
+        return replace(self, a=self.a * scale, c=self.c * scale,
+                       name=f"{self.name} x {scale:g}")
+
+
+#: Largest ``adhesion_scale`` [1]: 1.5 times the law covers sanded or very dry rail; above it
+#: the law's friction (0.52 × 1.5 = 0.78 at zero slip velocity for the paper's constants)
+#: leaves the range where eqs 20–21 were fitted.
+MAX_ADHESION_SCALE = 1.5
+
+
+def check_adhesion_scale(scale) -> float:
+    """``scale`` when it is a finite number in (0, :data:`MAX_ADHESION_SCALE`] [1].
+
+    Raises
+    ------
+    WheelsetError
+        Naming the value and the allowed range.
+    """
+    ok = (isinstance(scale, (int, float)) and not isinstance(scale, bool)
+          and 0.0 < scale <= MAX_ADHESION_SCALE)
+    if not ok:
+        raise WheelsetError([f"adhesion_scale = {scale!r}: must be a number in (0, "
+                             f"{MAX_ADHESION_SCALE:g}] (1: the law as given; mu(s, v) times "
+                             "this factor)"], "adhesion scale")
+    return float(scale)
+
 
 #: Named parameter sets.  ``paper``: the eq 21 constants (ref. [23] of the paper,
 #: "normal conditions" for a traction vehicle).  ``dry`` and ``wet``: the

@@ -42,7 +42,8 @@ is the elastic shaft.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import copy
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -188,6 +189,18 @@ class LinearWheelsetModel:
         self.state_names = tuple([f"eta_dot_{k}" for k in range(m)] + [f"eta_{k}" for k in range(m)])
         self._rows = self._output_rows()
         self._D = np.zeros((len(OUTPUTS), len(INPUTS)))
+
+    def with_adhesion_scale(self, scale: float) -> "LinearWheelsetModel":
+        """This model on another rail condition: μ(s, v) times ``scale`` [1]
+        (:meth:`~wheelset_model.rail.adhesion.AdhesionLaw.scaled`).  The law enters only at the
+        operating point (:func:`~wheelset_model.rail.terms.contact_terms`), so the copy shares
+        the assembled and reduced matrices; ``scale = 1`` returns this model."""
+        law = self.params.adhesion.scaled(scale)
+        if law is self.params.adhesion:
+            return self
+        out = copy.copy(self)
+        out.params = replace(self.params, adhesion=law)
+        return out
 
     # -- pieces ---------------------------------------------------------------------------
 

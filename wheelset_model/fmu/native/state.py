@@ -1,8 +1,8 @@
 """The native FMU's serialised state (``fmi2SerializeFMUstate``), read and written from Python.
 
 Layout (little-endian, the C struct ``State`` of ``c/wheelset_instance.h`` on x86-64): the magic
-``WSN2``, the reduced size m (uint32), then time, s0, v, A, the three excitations and ρ_ad
-(float64), the contact model (int32, 0 = linear) and 4 bytes of padding, the held-input step
+``WSN3``, the reduced size m (uint32), then time, s0, v, A, the three excitations, ρ_ad and
+adhesion_scale (float64), the contact model (int32, 0 = linear) and 4 bytes of padding, the held-input step
 map's progress — its step h [s] (float64, 0: none) and the columns formed (uint32) and 4 zero
 bytes — then the state vector (2m float64).  The step map's progress makes the steps after a
 restore bit-identical to the run's own.  The FMU checks every state it is given
@@ -16,10 +16,10 @@ import struct
 
 import numpy as np
 
-MAGIC = 0x324E5357  # "WSN2"
-_HEAD = struct.Struct("<II8di4xdII")
+MAGIC = 0x334E5357  # "WSN3" (WSN2, before adhesion_scale, is refused: another layout)
+_HEAD = struct.Struct("<II9di4xdII")
 FIELDS = ("time", "s0", "v", "A", "torque_excitation", "vertical_force_left",
-          "vertical_force_right", "rho_ad")
+          "vertical_force_right", "rho_ad", "adhesion_scale")
 
 
 def is_native_state(data: bytes) -> bool:
@@ -27,7 +27,7 @@ def is_native_state(data: bytes) -> bool:
 
 
 def decode_state(data: bytes) -> dict:
-    """``{"time", "s0", …, "rho_ad", "nonlinear", "cache_h", "cache_cols", "x"}`` from
+    """``{"time", "s0", …, "rho_ad", "adhesion_scale", "nonlinear", "cache_h", "cache_cols", "x"}`` from
     serialised bytes.
 
     Raises
@@ -41,7 +41,9 @@ def decode_state(data: bytes) -> dict:
     magic, m, *vals = _HEAD.unpack_from(data)
     if len(data) != _HEAD.size + 16 * m:
         raise ValueError(f"state of {len(data)} bytes: m = {m} needs {_HEAD.size + 16 * m}")
-    out = dict(zip(FIELDS, vals[:8]), nonlinear=vals[8], cache_h=vals[9], cache_cols=vals[10])
+    k = len(FIELDS)
+    out = dict(zip(FIELDS, vals[:k]), nonlinear=vals[k], cache_h=vals[k + 1],
+               cache_cols=vals[k + 2])
     out["x"] = np.frombuffer(data, "<f8", count=2 * m, offset=_HEAD.size).copy()
     return out
 

@@ -132,7 +132,7 @@ class NativeStepper:
         for name, res, args in (
                 ("wsn_model_bytes", ctypes.c_size_t, []), ("wsn_model_check", d, [vp]),
                 ("wsn_work_new", vp, [vp]), ("wsn_work_delete", None, [vp]),
-                ("wsn_prepare", ctypes.c_int, [vp, vp, d, d, d, d, ctypes.c_int]),
+                ("wsn_prepare", ctypes.c_int, [vp, vp, d, d, d, d, d, ctypes.c_int]),
                 ("wsn_stepper_advance", ctypes.c_int, [vp, vp, vp, vp, vp, vp, d, vp, vp]),
                 ("wsn_stepper_poles", ctypes.c_int, [vp, vp, vp]),
                 ("wsn_stepper_outputs", None, [vp, vp, vp, vp, vp, vp]),
@@ -174,13 +174,14 @@ class NativeStepper:
         if lib is not None and work:
             lib.wsn_work_delete(work)
 
-    def prepare(self, s0: float, v: float, rho: float, A: float) -> None:
-        """The model at (s0 [1], v [m/s], ρ_ad [1], A [1]), validated by the caller."""
-        point = (s0, v, rho, A)
+    def prepare(self, s0: float, v: float, rho: float, A: float, scale: float = 1.0) -> None:
+        """The model at (s0 [1], v [m/s], ρ_ad [1], A [1]) on the rail condition ``scale``
+        [1] (μ(s, v) times it, ``adhesion_scale``), validated by the caller."""
+        point = (s0, v, rho, A, scale)
         if point == self.point:
             return
         self.point = None
-        if self._lib.wsn_prepare(self._md, self._work, s0, v, rho, A, 0) != 0:
+        if self._lib.wsn_prepare(self._md, self._work, s0, v, rho, scale, A, 0) != 0:
             raise WheelsetError([f"the realisation of the viscoelastic shaft failed at s0 = "
                                  f"{s0:g}, v = {v:g} m/s, A = {A:g}"], "doStep")
         self.point = point

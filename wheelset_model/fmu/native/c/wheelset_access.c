@@ -85,6 +85,8 @@ wsn_status wsn_get_real(Instance *c, const unsigned vr[], size_t nvr, double val
             value[i] = c->w.max_real;
         } else if (r == VR_RHO) {
             value[i] = c->in.rho;
+        } else if (r == VR_SCALE) {
+            value[i] = c->in.scale;
         } else if (r == VR_TIME) { /* FMI 3.0's independent variable */
             value[i] = c->in.time;
         } else if (!real_constant(r, &value[i])) {
@@ -102,7 +104,7 @@ wsn_status wsn_set_real(Instance *c, const unsigned vr[], size_t nvr, const doub
     for (size_t i = 0; i < nvr; i++) {
         unsigned r = vr[i];
         double x = value[i], dummy;
-        int is_input = r < VR_U0 + WSN_INPUTS;
+        int is_input = r < VR_U0 + WSN_INPUTS || r == VR_SCALE;
         if (!is_input && r != VR_RHO) {
             if (real_constant(r, &dummy))
                 refuse_constant(c, r);
@@ -131,6 +133,8 @@ wsn_status wsn_set_real(Instance *c, const unsigned vr[], size_t nvr, const doub
             c->in.A = x;
         else if (r == VR_RHO)
             c->in.rho = x;
+        else if (r == VR_SCALE)
+            c->in.scale = x;
         else
             c->in.u[r - VR_U0] = x;
     }

@@ -2,7 +2,7 @@
  * slips, integrated by the ETD2RK recursion of the Python runtime (rail.nonlinear,
  * stepping.nonlinear_integrator, docs/nonlinear.md) with the same substep rule:
  *
- *     x' = A0 x + B u + B_c f_c(x),   f_c,i = N_i mu(s_i, v) - N0 mu0,   s_i = s0 + C_c,i x / v
+ *     x' = A0 x + B u + B_c f_c(x),   f_c,i = N_i mu(s_i, v) - N0 mu0 (mu times adhesion_scale),   s_i = s0 + C_c,i x / v
  *     a       = e^{hs A0} x + hs phi1(hs A0) (B u + B_c f_c(x))          (predictor)
  *     x_new   = a + hs phi2(hs A0) B_c (f_c(a) - f_c(x))                  (corrector)
  *
@@ -35,8 +35,7 @@ static void observe(const wsn_model *md, const double *x, double o[4])
 static int forces_of(const wsn_model *md, const wsn_work *w, const double o[4], double f[2],
                      double slips[2])
 {
-    wsn_law law = md->law;
-    law.rho = w->rho;
+    wsn_law law = wsn_law_at(md, w->rho, w->scale);
     double s[2] = {w->s0 + o[0] / w->v, w->s0 + o[1] / w->v};
     slips[0] = s[0];
     slips[1] = s[1];
@@ -70,8 +69,7 @@ static int substep_count(const wsn_model *md, const wsn_work *w, const double *x
     if (!md->contact_active)
         return n;
     double rate = h * md->normal_load * md->coupling_norm / (w->v * md->nl_rate_step);
-    wsn_law law = md->law;
-    law.rho = w->rho;
+    wsn_law law = wsn_law_at(md, w->rho, w->scale);
     double mu, slope, o[4];
     wsn_adhesion(&law, w->s0, w->v, &mu, &slope);
     double d = fabs(slope);

@@ -152,12 +152,20 @@ WSN_CLONES static void affine(double *out, size_t len, const double *base, int k
                    j + 1 < n ? c[j + 1] : 0.0);
 }
 
-int wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rho, double A,
-                int nonlinear)
+wsn_law wsn_law_at(const wsn_model *md, double rho, double scale)
 {
-    size_t m = (size_t)md->m, n = 2 * m;
     wsn_law law = md->law;
     law.rho = rho;
+    law.a *= scale;
+    law.c *= scale;
+    return law;
+}
+
+int wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rho, double scale,
+                double A, int nonlinear)
+{
+    size_t m = (size_t)md->m, n = 2 * m;
+    wsn_law law = wsn_law_at(md, rho, scale);
     wsn_adhesion(&law, s0, v, &w->mu0, &w->slope);
     w->b11 = md->normal_load * w->slope / v;
     double omega0 = md->spin_per_speed * v;
@@ -201,6 +209,7 @@ int wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rh
     w->s0 = s0;
     w->v = v;
     w->rho = rho;
+    w->scale = scale;
     w->valid = 1;
     w->h_lu = 0.0;
     w->cache_cols = 0;

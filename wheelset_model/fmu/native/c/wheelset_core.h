@@ -97,6 +97,7 @@ typedef struct {
 /* Per-instance workspace, sized for the model once (wsn_work_size). */
 typedef struct {
     double s0, v, rho;      /* operating point the matrices below belong to */
+    double scale;           /* adhesion_scale: mu(s, v) of the law times this factor [1] */
     int valid, nonlinear;   /* nonlinear: the step integrates the full adhesion law */
     double visc;            /* viscosity A [1]; > 0: the step integrates the general matrix Ag */
     double *Ag;             /* 2m x 2m column-major: the realised system (A > 0) */
@@ -141,8 +142,10 @@ size_t wsn_work_bytes(const wsn_model *md);
 void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory);
 
 void wsn_adhesion(const wsn_law *law, double s, double v, double *mu, double *slope);
-int wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rho, double A,
-                int nonlinear);
+/* The model's law with rho_ad = rho and mu(s, v) times scale (a and c of eq 21 scaled). */
+wsn_law wsn_law_at(const wsn_model *md, double rho, double scale);
+int wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rho, double scale,
+                double A, int nonlinear);
 /* wheelset_visc.c: the realisation of the frozen complex modulus at the prepared point, its
  * poles into w->max_real, w->radius, w->stable.  0, or -1 when an iteration fails. */
 int wsn_realise(const wsn_model *md, wsn_work *w);

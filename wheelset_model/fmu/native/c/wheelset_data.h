@@ -5,7 +5,7 @@
 
 #include "wheelset_core.h"
 
-#define WSN_VARIABLE_COUNT 39
+#define WSN_VARIABLE_COUNT 40
 
 typedef struct {
     unsigned vr;

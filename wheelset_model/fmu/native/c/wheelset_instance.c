@@ -30,6 +30,7 @@ static void start_values(Instance *c)
     c->in.A = 0.0;
     memset(c->in.u, 0, sizeof c->in.u);
     c->in.rho = c->md->law.rho;
+    c->in.scale = 1.0;
     c->in.nonlinear = 0;
     memset(c->x, 0, 2 * (size_t)c->md->m * sizeof(double));
     memset(c->refused, 0, sizeof c->refused);
@@ -57,7 +58,8 @@ const char *wsn_real_problem(const wsn_model *md, unsigned vr, double x, char *b
     int bad = !isfinite(x) || (vr == VR_S0 && !(fabs(x) < 1.0)) ||
               (vr == VR_V && !(x >= md->min_speed)) ||
               (vr == VR_A && !(x >= 0.0 && 1.0 + x * md->visc_re > 0.0)) ||
-              (vr == VR_RHO && !(x > 0.0));
+              (vr == VR_RHO && !(x > 0.0)) ||
+              (vr == VR_SCALE && !(x > 0.0 && x <= WSN_MAX_ADHESION_SCALE));
     if (!bad) /* the path of every step: no formatting */
         return NULL;
     shortest(x, num, sizeof num);
@@ -78,6 +80,9 @@ const char *wsn_real_problem(const wsn_model *md, unsigned vr, double x, char *b
                  1.0 + x * md->visc_re, md->freezing_frequency, -1.0 / md->visc_re);
     else if (vr == VR_RHO && !(x > 0.0))
         snprintf(buf, len, "rho_ad = %s: must be > 0", num);
+    else if (vr == VR_SCALE)
+        snprintf(buf, len, "adhesion_scale = %s: must be in (0, %g] (1: the law as given; "
+                 "mu(s, v) times this factor)", num, WSN_MAX_ADHESION_SCALE);
     else
         return NULL;
     return buf;
@@ -95,9 +100,10 @@ int wsn_ensure_model(Instance *c, const char *what)
 {
     wsn_work *w = &c->w;
     if (w->valid && w->s0 == c->in.s0 && w->v == c->in.v && w->rho == c->in.rho
-        && w->nonlinear == c->in.nonlinear && w->visc == c->in.A)
+        && w->scale == c->in.scale && w->nonlinear == c->in.nonlinear && w->visc == c->in.A)
         return 0;
-    if (wsn_prepare(c->md, w, c->in.s0, c->in.v, c->in.rho, c->in.A, c->in.nonlinear) == 0)
+    if (wsn_prepare(c->md, w, c->in.s0, c->in.v, c->in.rho, c->in.scale, c->in.A,
+                    c->in.nonlinear) == 0)
         return 0;
     wsn_log(c, WSN_ERROR, "%s: the realisation of the viscoelastic shaft failed at s0 = %g, v = %g "
             "m/s, A = %g (an eigenvalue iteration did not converge, or two modes reached one "

@@ -13,13 +13,15 @@
 typedef enum { WSN_OK = 0, WSN_WARNING = 1, WSN_DISCARD = 2, WSN_ERROR = 3 } wsn_status;
 
 enum { VR_S0 = 0, VR_V = 1, VR_A = 2, VR_U0 = 3, VR_Y0 = 6, VR_MAX_POLE = 15, VR_STABLE = 16,
-       VR_RHO = 21, VR_CONTACT = 37, VR_TIME = WSN_VARIABLE_COUNT /* FMI 3.0's independent */ };
+       VR_RHO = 21, VR_CONTACT = 37, VR_SCALE = 39,
+       VR_TIME = WSN_VARIABLE_COUNT /* FMI 3.0's independent */ };
+#define WSN_MAX_ADHESION_SCALE 1.5 /* adhesion_scale in (0, 1.5] */
 enum { MODE_INSTANTIATED, MODE_INIT, MODE_STEP, MODE_TERMINATED };
 
-#define STATE_MAGIC 0x324e5357u /* "WSN2" */
+#define STATE_MAGIC 0x334e5357u /* "WSN3": with adhesion_scale */
 
 typedef struct {
-    double time, s0, v, A, u[WSN_INPUTS], rho;
+    double time, s0, v, A, u[WSN_INPUTS], rho, scale;
     int nonlinear;
 } Inputs;
 

@@ -33,9 +33,9 @@ static const char *state_problem(const Instance *c, const State *s, char *buf, s
         return "time is not a finite number";
     if (s->in.nonlinear != 0 && s->in.nonlinear != 1)
         return "contact_model is neither 'linear' nor 'nonlinear'";
-    const unsigned vrs[4] = {VR_S0, VR_V, VR_A, VR_RHO};
-    const double vals[4] = {s->in.s0, s->in.v, s->in.A, s->in.rho};
-    for (int i = 0; i < 4; i++) {
+    const unsigned vrs[5] = {VR_S0, VR_V, VR_A, VR_RHO, VR_SCALE};
+    const double vals[5] = {s->in.s0, s->in.v, s->in.A, s->in.rho, s->in.scale};
+    for (int i = 0; i < 5; i++) {
         const char *p = wsn_real_problem(c->md, vrs[i], vals[i], buf, len);
         if (p)
             return p;
