@@ -341,6 +341,13 @@ def design_antislip(quick):
     run(quick)
 
 
+@benchmark
+def vehicle(quick):
+    from vehicle import vehicle as run
+
+    run(quick)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repetitions")

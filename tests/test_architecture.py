@@ -13,7 +13,8 @@ PKG = Path(__file__).resolve().parents[1] / "wheelset_model"
 
 #: Stages of the data flow, lowest first; a module may import its own stage and lower ones.
 #: Top-level modules (errors, units, ...) are the base every stage may use.
-LAYERS = ["axle", "material", "rail", "stepping", "fmu", "analysis", ("report", "plotting"), "cli"]
+LAYERS = ["axle", "material", "rail", "stepping", "fmu", "analysis", "vehicle",
+          ("report", "plotting"), "cli"]
 
 
 def _modules() -> dict[str, Path]:

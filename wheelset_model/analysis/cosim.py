@@ -107,8 +107,10 @@ def _libcosim_variables(ex, index: dict) -> dict:
             for name, i in index.items()}
 
 
-def _drive(ex, index: dict, refs: dict, n: int, step: float, record: dict, table: dict) -> dict:
-    """Step ``ex`` ``n`` times with the input overrides of ``table``; record after each step."""
+def _drive(ex, index: dict, refs: dict, n: int, step: float, record: dict, table: dict,
+           progress=None) -> dict:
+    """Step ``ex`` ``n`` times with the input overrides of ``table``; record after each step;
+    ``progress(done, n)`` after each step when given."""
     from libcosimpy._internal import get_last_error_message
     from libcosimpy.CosimManipulator import CosimManipulator
     from libcosimpy.CosimObserver import CosimObserver
@@ -130,6 +132,8 @@ def _drive(ex, index: dict, refs: dict, n: int, step: float, record: dict, table
         for sim, names in record.items():
             for v, x in zip(names, obs.last_real_values(index[sim], wanted[sim])):
                 out[f"{sim}.{v}"][k] = x
+        if progress is not None:
+            progress(k + 1, n)
     return _truncate(out, k if error else n, error)
 
 
@@ -137,6 +141,23 @@ def _quiet():
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 
     log_output_level(CosimLogLevel.WARNING)
+
+
+def quiet_libcosim() -> None:
+    """libcosim logs warnings and errors only (call before making an execution)."""
+    _quiet()
+
+
+def run_execution(ex, simulators, step: float, stop_time: float, record: dict, events=(),
+                  progress=None) -> dict:
+    """Step a libcosim execution ``ex`` made from any system file (OSP, SSP) whose simulators
+    are named ``simulators``, fixed step ``step`` [s], to ``stop_time`` [s]; ``record``,
+    ``events`` and the result as :func:`run_libcosim`; ``progress(done, total)`` after each
+    step when given."""
+    n = _steps(stop_time, step)
+    index = {name: ex.slave_index_from_instance_name(name) for name in simulators}
+    return _drive(ex, index, _libcosim_variables(ex, index), n, step, record,
+                  _event_table(events, n, step), progress)
 
 
 def run_libcosim(osp_file: str | Path, stop_time: float, record: dict,
@@ -307,11 +328,11 @@ def run_fmpy(system: System, stop_time: float, record: dict, events=(),
                 for sim, var, value in table.get(k, ()):
                     _set(inst[sim][0], inst[sim][1][var], value)
                 try:
-                    for f, _ in inst.values():
+                    for name, (f, _) in inst.items():
                         f.doStep(currentCommunicationPoint=k * system.step,
                                  communicationStepSize=system.step)
-                except FMICallException as exc:
-                    error, done = {"time": k * system.step, "message": str(exc)}, k
+                except FMICallException as exc:  # named as libcosim names the simulator
+                    error, done = {"time": k * system.step, "message": f"{name}: {exc}"}, k
                     break
                 for sim, names in record.items():  # inputs as used in the step, as libcosim
                     f, variables = inst[sim]

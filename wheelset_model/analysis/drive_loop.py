@@ -224,6 +224,33 @@ class AntiSlipController(Checked):
              + self.inertia_gain * s * notch * lead / (self.torsion_filter * s + 1))
         return -G / (self.sensor_filter * s + 1)
 
+    @classmethod
+    def from_dict(cls, d: dict) -> "AntiSlipController":
+        """Inverse of :meth:`to_dict` (a band of ``design-antislip --json``; extra keys are
+        ignored).
+
+        Raises
+        ------
+        WheelsetError
+            A missing key, or a value :meth:`validate` refuses.
+        """
+        from wheelset_model.errors import WheelsetError
+
+        keys = {"speed_gain": "K_speed", "speed_filter": "tau_speed",
+                "inertia_gain": "K_accel", "torsion_filter": "tau_accel",
+                "notch_zero_damping": "notch_zero_damping",
+                "notch_pole_damping": "notch_pole_damping", "sensor_filter": "tau_sensor",
+                "lead_zero": "tau_lead_zero", "lead_pole": "tau_lead_pole",
+                "high_notch_zero_damping": "high_notch_zero_damping",
+                "high_notch_pole_damping": "high_notch_pole_damping"}
+        hz = {"notch_frequency": "notch_frequency_hz",
+              "high_notch_frequency": "high_notch_frequency_hz"}
+        missing = [k for k in [*keys.values(), *hz.values()] if k not in d]
+        if missing:
+            raise WheelsetError([f"{k}: missing" for k in missing], "anti-slip controller")
+        return cls(**{f: d[k] for f, k in keys.items()},
+                   **{f: TWO_PI * d[k] for f, k in hz.items()}).check()
+
     def to_dict(self) -> dict:
         """Parameters in SI (the notch frequency also in Hz)."""
         return {"structure": "tachometer-speed feedback + wheel-acceleration feedback with "

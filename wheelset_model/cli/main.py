@@ -32,12 +32,12 @@ def cmd_figure(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from wheelset_model.cli import axle, control, fmu, nonlinear, rail, report
+    from wheelset_model.cli import axle, control, fmu, nonlinear, rail, report, vehicle
     from wheelset_model.cli.common import common_options
 
     p = argparse.ArgumentParser(prog="wheelset", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
-    for group in (axle, rail, fmu, nonlinear, control, report):  # the order of --help
+    for group in (axle, rail, fmu, nonlinear, control, vehicle, report):  # the order of --help
         FIGURES.update(group.register(sub, common_options))
     f = sub.add_parser("figure", help="write a figure of the paper as CSV and PNG")
     f.add_argument("name", choices=sorted(FIGURES), help="which figure")

@@ -17,7 +17,7 @@ _EXPORTS = {
                "FmuBuildError", "cold_catch_blocks", "patch_error_status", "patch_offsets",
                "patch_wrapper_binary", "symbol_offset"),
     "build": ("MODEL_RESOURCE", "SlaveInfo", "build_fmu", "default_project_files",
-              "slave_info", "slave_source"),
+              "slave_info", "slave_source", "vehicle_slave"),
     "loader": ("RUNTIME_PACKAGES", "PythonEnvironment", "python_environment"),
     "model_description": ("BASE_UNITS", "DEFAULT_EXPERIMENT", "DISPLAY_UNITS",
                           "fix_model_description", "house_problems", "validate"),

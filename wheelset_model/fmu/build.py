@@ -117,6 +117,12 @@ def slave_source() -> Path:
         return Path(__file__).resolve().parents[2] / "fmu_src" / "wheelset_rail.py"
 
 
+def vehicle_slave(name: str) -> Path:
+    """Path of a vehicle example slave, ``fmu_src/<name>.py`` (``car_body``, ``bogie_drive``),
+    installed beside :func:`slave_source`."""
+    return slave_source().with_name(f"{name}.py")
+
+
 def _linux_files(raw: Path, name: str, patch: bool, loader: bool, tmp: Path) -> dict:
     """Replacement files for ``binaries/linux64/`` (empty: keep pythonfmu's)."""
     member = f"binaries/linux64/{name}.so"

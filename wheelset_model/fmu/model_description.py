@@ -36,6 +36,9 @@ BASE_UNITS: dict[str, dict[str, int]] = {
     "kg.m2": {"kg": 1, "m": 2},
     "kg/m": {"kg": 1, "m": -1},
     "N.m2": {"kg": 1, "m": 3, "s": -2},
+    "N.s2/m2": {"kg": 1, "m": -1},
+    "N.m.s": {"kg": 1, "m": 2, "s": -1},
+    "W": {"kg": 1, "m": 2, "s": -3},
 }
 
 #: Display units per unit: name -> ``factor`` with ``display = factor * value`` (FMI 2.0

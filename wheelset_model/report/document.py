@@ -18,6 +18,7 @@ from wheelset_model.published import (TABLE1_ELASTIC, TABLE1_ROWS, TABLE1_VISCOE
 from wheelset_model.units import kmh_to_ms, ms_to_kmh
 from wheelset_model.report.native import native_fmu_section
 from wheelset_model.report.track import track_section
+from wheelset_model.report.vehicle import vehicle_section
 
 
 def _md_table(head, rows):
@@ -332,6 +333,7 @@ def control_section(out: Path, model_file=None, quick: bool = False, fmu: bool =
            f"bare eigh of the default 210-DOF model ({eigh * 1e3:.2f} ms here).", ""]
     if fmu:
         md += _control_cosim(out, model, d, js, step)
+        md += vehicle_section(out, d, step, quick)
     return md
 
 
