@@ -275,3 +275,21 @@ def test_cli_vehicle_errors_and_json(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["runaway"] is False and out["stop_time"] == pytest.approx(0.5)
     assert (tmp_path / "run" / "Vehicle.ssp").is_file() and (tmp_path / "run" / "vehicle.png").is_file()
+
+
+def test_the_python_wheelset_fmu_runs_in_the_vehicle_as_the_native(vehicle_fmus, wheelset_fmu,
+                                                                    tmp_path):
+    """The vehicle with the pythonfmu wheelset FMU (its fast discretisation) in place of the
+    native one: the same records to 1e-5 of each signal's peak (the two FMUs' agreement
+    bound) over the first 50 ms, the demand ramping up."""
+    from wheelset_model.vehicle.scenario import run_vehicle, vehicle_system
+    from wheelset_model.vehicle.ssp import write_ssp
+
+    recs = {}
+    for k, ws in (("native", vehicle_fmus["wheelset"]), ("python", wheelset_fmu)):
+        ssp = write_ssp(vehicle_system({**vehicle_fmus, "wheelset": ws}, CONTROLLER,
+                                       stop_time=0.05), tmp_path / f"{k}.ssp")
+        recs[k] = run_vehicle(ssp, 0.05)
+        assert recs[k]["error"] is None
+    assert np.abs(recs["native"]["wheelset_1.slip_left"]).max() > 1e-4  # the wheels slip
+    assert _peaks_agree(recs["native"], recs["python"]) <= 1e-5

@@ -51,7 +51,7 @@ def cmd_vehicle(args) -> int:
                              f"--step = {step!r} s"], "vehicle")
     out = output_dir(args.out)
     controller = None if args.no_control else _controller(args)
-    fmus = build_vehicle_fmus(out / "fmus")
+    fmus = build_vehicle_fmus(out / "fmus", runtime=args.wheelset_runtime)
     with progress(args, n, f"vehicle on {args.engine}, {args.stop_time:g} s") as bar:
         run = wet_rail(out, controller, args.stop_time, step, fmus, args.engine,
                        progress=lambda done, total: bar(1))
@@ -85,6 +85,9 @@ def register(sub, common) -> dict:
                         "designed now on the default grid)")
     p.add_argument("--engine", choices=("libcosim", "fmpy"), default="libcosim",
                    help="co-simulation master (default libcosim)")
+    p.add_argument("--wheelset-runtime", choices=("native", "python"), default="native",
+                   help="the wheelset FMU: native (default) or the pythonfmu FMU (far slower "
+                        "with the full adhesion law, docs/vehicle.md)")
     p.add_argument("--out", default="vehicle_out", metavar="DIR",
                    help="folder for the FMUs, Vehicle.ssp and vehicle.png (default vehicle_out)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -33,14 +33,19 @@ SCENARIOS = {"wet-rail": {"speed_kmh": 20.0, "patch_start": 15.0, "patch_length"
                           "patch_scale": 0.4}}
 
 
-def build_vehicle_fmus(out_dir: str | Path, preset: str = "full") -> dict:
-    """``{"wheelset", "body", "drive"}`` -> FMU files built into ``out_dir``: the native
-    wheelset FMU of ``preset`` and the car body and bogie drive FMUs."""
-    from wheelset_model.fmu import build_fmu, vehicle_slave
+def build_vehicle_fmus(out_dir: str | Path, preset: str = "full", runtime: str = "native") -> dict:
+    """``{"wheelset", "body", "drive"}`` -> FMU files built into ``out_dir``: the wheelset FMU
+    of ``preset`` (``runtime`` ``native``, or ``python``: the pythonfmu FMU, ``discretisation
+    = fast``), the car body and bogie drive FMUs."""
+    from wheelset_model.fmu import build_fmu, slave_source, vehicle_slave
     from wheelset_model.fmu.native import build_native_fmu
 
     out = Path(out_dir)
-    return {"wheelset": build_native_fmu(out / "wheelset", preset=preset),
+    if runtime not in ("native", "python"):
+        raise WheelsetError([f"runtime = {runtime!r}: must be 'native' or 'python'"], "vehicle")
+    wheelset = (build_native_fmu(out / "wheelset", preset=preset) if runtime == "native"
+                else build_fmu(slave_source(), out / "wheelset"))
+    return {"wheelset": wheelset,
             "body": build_fmu(vehicle_slave("car_body"), out / "body"),
             "drive": build_fmu(vehicle_slave("bogie_drive"), out / "drive")}
 
@@ -61,7 +66,7 @@ def _connections() -> tuple:
 
 
 def vehicle_system(fmus: dict, controller: AntiSlipController | None, scenario: str = "wet-rail",
-                   step: float = 1e-3, stop_time: float = 10.0) -> SspSystem:
+                   step: float = 1e-3, stop_time: float = 10.0, preset: str = "full") -> SspSystem:
     """The vehicle of ``fmus`` (:func:`build_vehicle_fmus`) with the anti-slip ``controller``
     in both drives (None: gains 0, the open loop) in ``scenario``."""
     if scenario not in SCENARIOS:
@@ -72,6 +77,9 @@ def vehicle_system(fmus: dict, controller: AntiSlipController | None, scenario: 
     gains = (controller_values(controller) if controller is not None
              else {"K_speed": 0.0, "K_accel": 0.0})
     params = {ws: {"contact_model": "nonlinear", "s0": 0.0, "v": v0} for ws in WHEELSETS}
+    if Path(fmus["wheelset"]).stem == "WheelsetRail":  # the Python FMU: its preset is a parameter
+        for ws in WHEELSETS:
+            params[ws]["preset"] = preset
     params.update({d: dict(gains) for d in DRIVES})
     params["body"] = {"speed_start": v0, **{k: sc[k] for k in ("patch_start", "patch_length",
                                                                "patch_scale")}}

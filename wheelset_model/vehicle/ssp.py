@@ -104,8 +104,8 @@ def _description(system: SspSystem, sources: dict, connectors: dict) -> bytes:
     for name in system.components:
         _component(elements, name, sources[name], connectors[name],
                    bool(system.parameters.get(name)), units)
-    conns = ET.SubElement(sysel, _q("ssd", "Connections"))
-    for a, av, b, bv in system.connections:
+    conns = ET.SubElement(sysel, _q("ssd", "Connections")) if system.connections else None
+    for a, av, b, bv in system.connections:  # (the schema wants none rather than an empty one)
         ET.SubElement(conns, _q("ssd", "Connection"), startElement=a, startConnector=av,
                       endElement=b, endConnector=bv)
     ud = ET.SubElement(root, _q("ssd", "Units"))
