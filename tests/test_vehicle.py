@@ -258,8 +258,12 @@ def test_vehicle_fmus_refuse_bad_parameters(vehicle_fmus):
         assert any(message in m for m in msgs), msgs
 
 
-def test_cli_vehicle_errors_and_json(tmp_path, capsys):
+def test_cli_vehicle_errors_and_json(vehicle_fmus, tmp_path, capsys, monkeypatch):
+    import wheelset_model.vehicle.scenario as scenario
     from wheelset_model.cli.main import main
+
+    # the FMUs of the fixture (their build is tested there), not built again
+    monkeypatch.setattr(scenario, "build_vehicle_fmus", lambda out, **kw: vehicle_fmus)
 
     assert main(["vehicle", "--stop-time", "-1", "--out", str(tmp_path)]) == 2
     assert "--stop-time = -1.0 s: must be > 0" in capsys.readouterr().err
