@@ -44,7 +44,7 @@ from wheelset_model.units import kmh_to_ms, ms_to_kmh
 from wheelset_model.analysis.antislip import LoopPoint, PointResult, Requirements
 from wheelset_model.analysis.drive_loop import TWO_PI, AntiSlipController, DriveParameters
 from wheelset_model.analysis.loop_check import energy_operators
-from wheelset_model.analysis.score_pool import ScorePool
+from wheelset_model.analysis.score_pool import ScorePool, build_points
 
 #: Bounds of the notch dampings in the search [1].
 _ZETA_BOUNDS = {"notch_zero_damping": (1e-3, 1.0), "notch_pole_damping": (0.06, 1.5),
@@ -205,11 +205,22 @@ def _num(x):
     return float(x) if np.isfinite(x) else None
 
 
-def grid_points(model, slips, speeds, drive: DriveParameters) -> list[LoopPoint]:
-    """:class:`LoopPoint` at every (s0 [1], v [m/s]) from :meth:`statespace_grid`."""
+def grid_points(model, slips, speeds, drive: DriveParameters, workers: int = 1):
+    """:class:`LoopPoint` at every (s0 [1], v [m/s]) from :meth:`statespace_grid`, built in
+    ``workers`` local processes (:func:`~.score_pool.build_points`)."""
     grid = model.statespace_grid(slips, speeds)
     energy = energy_operators(model)
-    return [LoopPoint(ss, s0, v, model, energy, drive) for s0, v, ss in grid.points()]
+    points = build_points(_loop_point, [(ss, s0, v, model, energy, drive)
+                                         for s0, v, ss in grid.points()], workers)
+    for p in points:  # one set of energy operators, not one sent back per point
+        p.energy = energy
+    return points
+
+
+def _loop_point(*job) -> LoopPoint:
+    p = LoopPoint(*job)
+    p.energy = None
+    return p
 
 
 def choose_activation(points: list[LoopPoint], law: AdhesionLaw, req: Requirements):
@@ -303,7 +314,7 @@ def design_antislip(model, slips, speeds, drive: DriveParameters = DriveParamete
         Active grid points of a speed band the first round is tuned on (evenly picked).
     rounds : int
         Tune–check rounds per band; each adds the failing points to the tuning set and tunes
-        again from the last round's optimum (three restarts in the first round, one after).
+        again from the last round's optimum (three runs in the first round, one after).
     max_evaluations : int
         Objective evaluations per restart of the direct search.
     bands : int
@@ -315,7 +326,7 @@ def design_antislip(model, slips, speeds, drive: DriveParameters = DriveParamete
         Called with 1 as each band is done.
     """
     drive.check()
-    points = grid_points(model, slips, speeds, drive)
+    points = grid_points(model, slips, speeds, drive, workers)
     act = choose_activation(points, model.params.adhesion, req)
     sched = speed_bands(speeds, bands)
     band_of = [int(np.searchsorted(sched.edges, p.speed)) for p in points]

@@ -1,12 +1,13 @@
 """The design's grid points scored and checked in local processes.
 
 The search (:func:`~.antislip_design.tune`) asks for the worst score of one candidate
-controller over 14–22 points thousands of times; each score is about half a millisecond.
+controller over 7–15 points thousands of times; each score is about half a millisecond.
 A :class:`ScorePool` keeps the points in ``workers`` processes started once (the points are
 sent once, or inherited where processes fork) and splits each request's points between them,
 so that every core works on every evaluation, whatever the number of speed bands.  Each
 point's score is computed by the same code whichever process runs it, so the results do not
-depend on the number of workers.
+depend on the number of workers.  :func:`build_points` builds the points themselves in the
+same way (each by the same code whatever process builds it).
 """
 
 from __future__ import annotations
@@ -15,6 +16,38 @@ import multiprocessing
 
 from wheelset_model.analysis.antislip import Candidate
 from wheelset_model.errors import WheelsetError
+
+
+#: What the processes of :func:`build_points` build from (inherited where processes fork).
+_BUILD: tuple = ()
+
+
+def _build_share(share):
+    build, jobs = _BUILD
+    return [build(*jobs[i]) for i in share]
+
+
+def build_points(build, jobs, workers: int = 1) -> list:
+    """``[build(*job) for job in jobs]``, shared out to ``workers`` local processes started
+    by fork (where the platform has it; else here, serially), in order.  ``build`` and
+    ``jobs`` are inherited by the processes, the results sent back."""
+    global _BUILD
+    jobs = list(jobs)
+    n = min(int(workers), len(jobs))
+    if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+        return [build(*job) for job in jobs]
+    _BUILD = (build, jobs)
+    shares = [list(range(k, len(jobs), n)) for k in range(n)]
+    try:
+        with multiprocessing.get_context("fork").Pool(n) as pool:
+            built = pool.map(_build_share, shares)
+    finally:
+        _BUILD = ()
+    out = [None] * len(jobs)
+    for share, values in zip(shares, built):
+        for i, x in zip(share, values):
+            out[i] = x
+    return out
 
 
 def _scores(points, indices, controller, req):
