@@ -302,7 +302,7 @@ def _simplex(x, step: float = 0.15):
 
 
 def design_antislip(model, slips, speeds, drive: DriveParameters = DriveParameters(),
-                    req: Requirements = Requirements(), design_points: int = 14,
+                    req: Requirements = Requirements(), design_points: int = 7,
                     rounds: int = 3, max_evaluations: int = 300,
                     bands: int = 3, workers: int = 1, progress=None) -> AntiSlipDesign:
     """Design the controller for the grid ``slips`` [1] × ``speeds`` [m/s] of ``model``
