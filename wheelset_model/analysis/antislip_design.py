@@ -218,6 +218,7 @@ def grid_points(model, slips, speeds, drive: DriveParameters, workers: int = 1):
 
 
 def _loop_point(*job) -> LoopPoint:
+    """A :class:`LoopPoint` of ``job`` without its energy operators (set where it is used)."""
     p = LoopPoint(*job)
     p.energy = None
     return p
