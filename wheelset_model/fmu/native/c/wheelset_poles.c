@@ -121,12 +121,45 @@ static double stability_threshold(const wsn_model *md, double radius)
     return md->stability_tolerance * (radius > 1.0 ? radius : 1.0);
 }
 
+/* a == b exactly (both components: a conjugate's -0.0 and 0.0 are equal) */
+static int same(cplx a, cplx b) { return creal(a) == creal(b) && cimag(a) == cimag(b); }
+
+/* b's products with the pieces are the exact conjugates of a's (what its update reads besides
+ * the vectors, which these products come from) */
+static int conjugates(const wsn_pole *a, const wsn_pole *b)
+{
+    int ok = same(b->sI, conj(a->sI)) && same(b->zv, conj(a->zv)) &&
+             same(b->wz, conj(a->wz)) && b->wnorm == a->wnorm;
+    for (int j = 0; j < 8 && ok; j++)
+        ok = same(b->s[j], conj(a->s[j]));
+    for (int j = 0; j < 5 && ok; j++)
+        ok = same(b->wBz[j], conj(a->wBz[j]));
+    return ok;
+}
+
 /* The largest real part from the candidates, refining those that could be it. 0: done,
  * -1: a candidate did not converge (the caller falls back to the full solution). */
 static int tracked_maximum(const wsn_model *md, wsn_work *w, double *mr)
 {
-    for (int i = 0; i < w->ncand; i++)
-        wsn_candidate_update(md, w, &w->cand[i]);
+    /* The two poles of a pair tracked since their last refinement are exact conjugates, in
+     * their values, vectors and products (every update, refinement and reseed is symmetric
+     * under conjugation, bit for bit): the second one's update is the conjugate of the
+     * first's, taken instead of formed again (the same bits, at half the work for a pair). */
+    cplx start[WSN_MAX_CANDIDATES];
+    for (int i = 0; i < w->ncand; i++) {
+        wsn_pole *c = &w->cand[i];
+        int twin = -1;
+        start[i] = c->lam;
+        for (int j = 0; j < i && twin < 0 && cimag(start[i]) != 0.0; j++)
+            if (creal(start[j]) == creal(start[i]) && cimag(start[j]) == -cimag(start[i]) &&
+                conjugates(&w->cand[j], c))
+                twin = j;
+        if (twin >= 0) {
+            c->lam = conj(w->cand[twin].lam);
+            c->err = w->cand[twin].err;
+        } else
+            wsn_candidate_update(md, w, c);
+    }
     for (int i = 0; i < w->ncand; i++) { /* a pole lost: not finite, or two on one */
         cplx li = w->cand[i].lam;
         if (!isfinite(creal(li)) || !isfinite(cimag(li)))
