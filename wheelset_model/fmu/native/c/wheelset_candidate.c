@@ -112,10 +112,11 @@ void wsn_candidate_products(const wsn_model *md, wsn_work *w, wsn_pole *c)
 /* |Q~(rho) v|^2 from the piece products (real arithmetic on the complex numbers' parts: the
  * same operations as complex products without their NaN handling, which the compiler cannot
  * vectorise, on the path of every step). */
-WSN_CLONES static double residual_norm2(size_t m, cplx rho2, cplx f1, cplx f2, const cplx *rt,
+WSN_INLINE double residual_sum(int skip, size_t m, cplx rho2, cplx f1, cplx f2, const cplx *rt,
                              const double *tk, const cplx *v, const cplx *Pv, const double *Bz,
                              const double *z0)
 {
+    /* skip: B_N (j = 3) and K_spin (NB + 2) are zeros, left out (their products add zeros) */
     const double *vv = (const double *)v, *pv = (const double *)Pv;
     double ar = creal(rho2), ai = cimag(rho2), br = creal(f1), bi = cimag(f1), cr = creal(f2),
            ci = cimag(f2), res = 0.0;
@@ -124,11 +125,15 @@ WSN_CLONES static double residual_norm2(size_t m, cplx rho2, cplx f1, cplx f2, c
         double re = (ar * vr - ai * vi) + br * Bz[i] + cr * z0[i];
         double im = (ar * vi + ai * vr) + bi * Bz[i] + ci * z0[i];
         for (int j = 0; j < NB; j++) {
+            if (skip && j == 3)
+                continue;
             const double *p = pv + 2 * ((size_t)j * m + i);
             re += creal(rt[j]) * p[0] - cimag(rt[j]) * p[1];
             im += creal(rt[j]) * p[1] + cimag(rt[j]) * p[0];
         }
         for (int j = 0; j < NK; j++) {
+            if (skip && j == 2)
+                continue;
             const double *p = pv + 2 * ((size_t)(NB + j) * m + i);
             re += tk[j] * p[0];
             im += tk[j] * p[1];
@@ -136,6 +141,18 @@ WSN_CLONES static double residual_norm2(size_t m, cplx rho2, cplx f1, cplx f2, c
         res += re * re + im * im;
     }
     return res;
+}
+
+/* The sum above, specialised for a model whose B_N and K_spin are zeros (no normal-load terms
+ * in B, no spin stiffness; the full preset's): the same bits, fewer terms. */
+WSN_CLONES static double residual_norm2(size_t m, cplx rho2, cplx f1, cplx f2, const cplx *rt,
+                                        const double *tk, const cplx *v, const cplx *Pv,
+                                        const double *Bz, const double *z0,
+                                        const unsigned char *zero)
+{
+    if (zero[3] && zero[NB + 2])
+        return residual_sum(1, m, rho2, f1, f2, rt, tk, v, Pv, Bz, z0);
+    return residual_sum(0, m, rho2, f1, f2, rt, tk, v, Pv, Bz, z0);
 }
 
 void wsn_candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
@@ -158,7 +175,8 @@ void wsn_candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
     cplx f1 = (1.0 - rho) * c->zv, f2 = rho * (1.0 - rho) * c->zv, rho2 = rho * rho, rt[NB];
     for (int j = 0; j < NB; j++)
         rt[j] = rho * tb[j];
-    double res = residual_norm2(m, rho2, f1, f2, rt, tk, c->v, c->Pv, w->Bz, md->z0);
+    double res = residual_norm2(m, rho2, f1, f2, rt, tk, c->v, c->Pv, w->Bz, md->z0,
+                                w->zero_piece);
     cplx d = 2.0 * rho * a + b; /* w^H Q~'(rho) v */
     c->lam = rho;
     double ad = sqrt(abs2(d)); /* (no hypot on the path of every step: |d| is far from overflow) */
