@@ -105,53 +105,6 @@ void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
  * Coordinates with M = I.  B and K are kept column by column (w->BK: the 2m columns of
  * [B K], each m long), so every product below is a sum of contiguous columns. */
 
-/* out = from + c0 p0 (+ c1 p1): in place when from is out */
-WSN_INLINE void add_pieces(double *out, const double *from, size_t len, int two,
-                              const double *restrict p0, double c0, const double *restrict p1,
-                              double c1)
-{
-    if (from != out) {
-        double *restrict o = out;
-        const double *restrict f = from;
-        if (two)
-            for (size_t i = 0; i < len; i++)
-                o[i] = (f[i] + c0 * p0[i]) + c1 * p1[i];
-        else
-            for (size_t i = 0; i < len; i++)
-                o[i] = f[i] + c0 * p0[i];
-    } else {
-        double *restrict o = out;
-        if (two)
-            for (size_t i = 0; i < len; i++)
-                o[i] = (o[i] + c0 * p0[i]) + c1 * p1[i];
-        else
-            for (size_t i = 0; i < len; i++)
-                o[i] = o[i] + c0 * p0[i];
-    }
-}
-
-/* out = base + sum_j coef[j] pieces[j] (each element summed in the order of the pieces), two
- * pieces per pass; a piece of zeros (none = 1: K_spin of a model without spin stiffness) adds
- * nothing and is left out. */
-WSN_CLONES static void affine(double *out, size_t len, const double *base, int k,
-                              const double *const *pieces, const double *coef,
-                              const unsigned char *none)
-{
-    const double *p[8];
-    double c[8];
-    int n = 0;
-    for (int j = 0; j < k && j < 8; j++)
-        if (!none[j]) {
-            p[n] = pieces[j];
-            c[n++] = coef[j];
-        }
-    if (n == 0)
-        memcpy(out, base, len * sizeof(double));
-    for (int j = 0; j < n; j += 2)
-        add_pieces(out, j ? out : base, len, j + 1 < n, p[j], c[j], j + 1 < n ? p[j + 1] : p[j],
-                   j + 1 < n ? c[j + 1] : 0.0);
-}
-
 int wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rho, double A,
                 int nonlinear)
 {
@@ -163,16 +116,16 @@ int wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rh
     double omega0 = md->spin_per_speed * v;
     const double *bp[4] = {md->B_b11, md->B_lat, md->B_N, md->B_G};
     double bc[4] = {w->b11, 1.0 / v, w->mu0, omega0};
-    affine(w->BK, m * m, md->B0, 4, bp, bc, w->zero_piece + 1);
+    wsn_affine(w->BK, m * m, md->B0, 4, bp, bc, w->zero_piece + 1);
     const double *kp[2] = {md->K_N, md->K_spin};
     double kc[2] = {w->mu0, omega0 * omega0};
-    affine(w->BK + m * m, m * m, md->K0, 2, kp, kc, w->zero_piece + 6);
+    wsn_affine(w->BK + m * m, m * m, md->K0, 2, kp, kc, w->zero_piece + 6);
     w->nonlinear = nonlinear;
     w->BKs = w->BK;
     if (nonlinear) { /* A0: without b11 and the mu0 normal-load terms, both in f_c (checked) */
         double bc0[4] = {0.0, 1.0 / v, 0.0, omega0}, kc0[2] = {0.0, omega0 * omega0};
-        affine(w->BK0, m * m, md->B0, 4, bp, bc0, w->zero_piece + 1);
-        affine(w->BK0 + m * m, m * m, md->K0, 2, kp, kc0, w->zero_piece + 6);
+        wsn_affine(w->BK0, m * m, md->B0, 4, bp, bc0, w->zero_piece + 1);
+        wsn_affine(w->BK0 + m * m, m * m, md->K0, 2, kp, kc0, w->zero_piece + 6);
         w->BKs = w->BK0;
     }
     w->p2_h = 0.0;
@@ -255,22 +208,6 @@ static void solve_stage(const wsn_model *md, wsn_work *w, double *r, const doubl
     }
 }
 
-/* s = c B + c^2 K and kp = K, in columns of ld (zero rows past m) */
-WSN_CLONES static void iteration_matrix(double *restrict s, double *restrict kp,
-                                        const double *restrict B, const double *restrict K,
-                                        double c, size_t m, size_t ld)
-{
-    for (size_t j = 0; j < m; j++) {
-        for (size_t i = 0; i < m; i++) {
-            double kij = K[j * m + i];
-            s[j * ld + i] = c * B[j * m + i] + c * c * kij;
-            kp[j * ld + i] = kij;
-        }
-        for (size_t i = m; i < ld; i++)
-            s[j * ld + i] = kp[j * ld + i] = 0.0;
-    }
-}
-
 int wsn_factorise(const wsn_model *md, wsn_work *w, double c)
 {
     size_t m = (size_t)md->m, k = m, ld = w->ld;
@@ -288,7 +225,7 @@ int wsn_factorise(const wsn_model *md, wsn_work *w, double c)
                 a[j * ld + i] = 0.0;
         }
     } else { /* the second-order form: I + c B + c^2 K (m x m) */
-        iteration_matrix(a, w->Kp, w->BKs, w->BKs + m * m, c, m, ld);
+        wsn_iteration_matrix(a, w->Kp, w->BKs, w->BKs + m * m, c, m, ld);
     }
     for (size_t i = 0; i < k; i++)
         a[i * ld + i] += 1.0;

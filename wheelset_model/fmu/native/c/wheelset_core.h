@@ -164,6 +164,12 @@ void wsn_outputs(const wsn_model *md, const wsn_work *w, const double *x, double
 int wsn_poles(const wsn_model *md, wsn_work *w);
 int wsn_eigenvalues(double *a, int n, double *wr, double *wi);
 /* wheelset_core.c internals shared with wheelset_contact.c */
+/* wheelset_assemble.c: out = base + sum_j coef[j] pieces[j] over k pieces (none[j]: a piece of
+ * zeros, left out); s = c B + c^2 K and kp = K in columns of ld (zero rows past m) */
+void wsn_affine(double *out, size_t len, const double *base, int k, const double *const *pieces,
+                const double *coef, const unsigned char *none);
+void wsn_iteration_matrix(double *s, double *kp, const double *B, const double *K, double c,
+                          size_t m, size_t ld);
 int wsn_factorise(const wsn_model *md, wsn_work *w, double c);
 /* In-place inverse of the column-major m x m a (the step's Gauss-Jordan elimination); piv: m;
  * col: unused (the multipliers stay in their columns).  0, or -1 when a is singular. */
