@@ -253,6 +253,41 @@ def test_gauss_jordan_inverse_in_c_equals_lapack(core_lib):
     assert core_lib.wsn_invert(a.ctypes.data_as(p), piv, 3, col.ctypes.data_as(p)) == -1
 
 
+def test_lu_solve_in_c_equals_lapack(core_lib):
+    """The step's iteration matrix in LU form (wsn_lu_factor, for steps of few solves): a solve
+    with its factors against numpy's on random matrices that need row interchanges, columns
+    padded to whole vectors as the step keeps them (one block and two), and a singular one is
+    reported."""
+    p, i = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
+    core_lib.wsn_lu_factor.argtypes = [p, p, i, i, ctypes.c_size_t, ctypes.c_size_t, p, p]
+    core_lib.wsn_lu_apply.argtypes = [p, p, ctypes.c_size_t, ctypes.c_size_t, p, p, p]
+    rng = np.random.default_rng(12)
+    for n in (1, 3, 5, 17, 34, 40):
+        ld = -(-n // 4) * 4
+        A = rng.standard_normal((n, n))
+        A[0, 0] = 1e-9  # the first pivot must come from another row
+        a, Li = np.zeros((ld, n), order="F"), np.zeros((ld, n), order="F")
+        a[:n, :n] = A
+        perm, piv = (ctypes.c_int * n)(), (ctypes.c_int * n)()
+        xm, ym, t, x = (np.zeros(ld) for _ in range(4))
+        assert core_lib.wsn_lu_factor(a.ctypes.data_as(p), Li.ctypes.data_as(p), perm, piv, n,
+                                      ld, xm.ctypes.data_as(p), ym.ctypes.data_as(p)) == 0
+        for _ in range(3):
+            rhs = rng.standard_normal(n)
+            b = np.ascontiguousarray(rhs[np.array(perm[:n])])
+            core_lib.wsn_lu_apply(a.ctypes.data_as(p), Li.ctypes.data_as(p), n, ld,
+                                  b.ctypes.data_as(p), t.ctypes.data_as(p), x.ctypes.data_as(p))
+            ref = np.linalg.solve(A, rhs)
+            tol = 1e-13 * np.linalg.cond(A) * np.abs(ref).max()
+            np.testing.assert_allclose(x[:n], ref, rtol=0, atol=tol)
+        assert piv[0] != 0 or n == 1
+    a, Li = np.asfortranarray(np.ones((4, 3))), np.zeros((4, 3), order="F")
+    a[3] = 0.0
+    perm, piv, xm, ym = (ctypes.c_int * 3)(), (ctypes.c_int * 3)(), np.zeros(4), np.zeros(4)
+    assert core_lib.wsn_lu_factor(a.ctypes.data_as(p), Li.ctypes.data_as(p), perm, piv, 3, 4,
+                                  xm.ctypes.data_as(p), ym.ctypes.data_as(p)) == -1
+
+
 def test_eigenvalues_in_c_equal_lapack(core_lib):
     rng = np.random.default_rng(3)
     for n in (1, 2, 7, 30):

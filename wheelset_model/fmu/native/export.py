@@ -38,7 +38,7 @@ MODEL_IDENTIFIER = "WheelsetRailNative"
 #: C sources of the runtime (package data), compiled in this order.
 #: The numerical core (no model data, no FMI), and with it the version-independent instance
 #: (wheelset_instance.h).
-NUMERIC_SOURCES = ("wheelset_core.c", "wheelset_assemble.c", "wheelset_dense.c",
+NUMERIC_SOURCES = ("wheelset_core.c", "wheelset_assemble.c", "wheelset_dense.c", "wheelset_lu.c",
                    "wheelset_contact.c", "wheelset_visc.c", "wheelset_eigen.c", "wheelset_poles.c",
                    "wheelset_candidate.c", "wheelset_pairs.c", "wheelset_qep.c")
 CORE_SOURCES = NUMERIC_SOURCES + ("wheelset_instance.c", "wheelset_access.c", "wheelset_state.c")

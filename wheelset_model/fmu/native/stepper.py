@@ -31,9 +31,9 @@ from wheelset_model.fmu.native.fields import model_fields
 
 #: The library's file name, and its sources (the numerical core and the ctypes entry points).
 LIBRARY = "libwheelset_step.so"
-SOURCES = ("wheelset_core.c", "wheelset_assemble.c", "wheelset_dense.c", "wheelset_contact.c",
-           "wheelset_visc.c", "wheelset_eigen.c", "wheelset_poles.c", "wheelset_candidate.c",
-           "wheelset_pairs.c", "wheelset_qep.c", "wheelset_stepper.c")
+SOURCES = ("wheelset_core.c", "wheelset_assemble.c", "wheelset_dense.c", "wheelset_lu.c",
+           "wheelset_contact.c", "wheelset_visc.c", "wheelset_eigen.c", "wheelset_poles.c",
+           "wheelset_candidate.c", "wheelset_pairs.c", "wheelset_qep.c", "wheelset_stepper.c")
 #: Largest substep of the Python FMU's fast discretisation [s] (1 ms: six substeps; five kept
 #: 1e-6 until the track states brought modes of 200-500 Hz, then 1.22e-6 measured).
 MAX_SUBSTEP = 1.0e-3 / 6

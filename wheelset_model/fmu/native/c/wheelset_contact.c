@@ -110,7 +110,7 @@ int wsn_step_nonlinear(const wsn_model *md, wsn_work *w, const double *x, const 
     size_t m = (size_t)md->m, n = 2 * m;
     int N = substep_count(md, w, x, h);
     double hs = h / N, *xs = w->t3, *a = w->t1, *fu = w->t4, f[2], fa[2], s[2];
-    if (w->h_lu != md->nl_gamma * hs && wsn_factorise(md, w, md->nl_gamma * hs) != 0)
+    if (wsn_factorise(md, w, md->nl_gamma * hs, md->nl_order * N) != 0)
         return -1;
     if (w->p2_h != hs)
         corrector_columns(md, w, hs);

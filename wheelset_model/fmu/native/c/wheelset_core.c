@@ -36,8 +36,8 @@ size_t wsn_work_bytes(const wsn_model *md)
     /* the inverted matrices with their columns padded to whole vectors, and their scratch
      * (each aligned to a vector: + WSN_VEC) */
     size_t ld = wsn_padded(m), ld2 = wsn_padded(n);
-    doubles += 2 * ld * m + ld2 * n + 3 * WSN_VEC;
-    return doubles * sizeof(double) + complexes * sizeof(double _Complex) + 4 * m * sizeof(int);
+    doubles += 3 * ld * m + ld2 * n + 2 * ld + 6 * WSN_VEC;
+    return doubles * sizeof(double) + complexes * sizeof(double _Complex) + 5 * m * sizeof(int);
 }
 
 /* p rounded up to a whole vector (the workspace reserves WSN_VEC doubles for it) */
@@ -77,6 +77,9 @@ void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
     w->ld2 = wsn_padded(n);
     w->S = aligned(p); p = w->S + w->ld * m;
     w->Kp = aligned(p); p = w->Kp + w->ld * m;
+    w->Li = aligned(p); p = w->Li + w->ld * m;
+    w->lu_x = aligned(p); p = w->lu_x + w->ld;
+    w->lu_y = aligned(p); p = w->lu_y + w->ld;
     w->Gi = aligned(p); p = w->Gi + w->ld2 * n;
 
     const double *pieces[8] = {md->B0, md->B_b11, md->B_lat, md->B_N, md->B_G,
@@ -99,6 +102,7 @@ void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
     w->piv = (int *)z;
     w->pq_piv = w->piv + m;
     w->gpiv = w->pq_piv + m;
+    w->perm = w->gpiv + 2 * m;
 }
 
 /* ---- the model at an operating point ----------------------------------------------------------
@@ -116,9 +120,9 @@ int wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rh
     double omega0 = md->spin_per_speed * v;
     const double *bp[4] = {md->B_b11, md->B_lat, md->B_N, md->B_G};
     double bc[4] = {w->b11, 1.0 / v, w->mu0, omega0};
-    wsn_affine(w->BK, m * m, md->B0, 4, bp, bc, w->zero_piece + 1);
     const double *kp[2] = {md->K_N, md->K_spin};
     double kc[2] = {w->mu0, omega0 * omega0};
+    wsn_affine(w->BK, m * m, md->B0, 4, bp, bc, w->zero_piece + 1);
     wsn_affine(w->BK + m * m, m * m, md->K0, 2, kp, kc, w->zero_piece + 6);
     w->nonlinear = nonlinear;
     w->BKs = w->BK;
@@ -199,17 +203,29 @@ static void solve_stage(const wsn_model *md, wsn_work *w, double *r, const doubl
         return;
     }
     wsn_dense_colsum_padded(w->Kp, w->ld, r2, m, tmp);
-    for (size_t i = 0; i < m; i++)
-        rhs[i] = r1[i] + c * (fu[i] * tau - tmp[i]);
-    wsn_dense_colsum_padded(w->S, w->ld, rhs, m, tmp);
+    if (w->lu) { /* the right-hand side in the factorisation's row order */
+        const int *perm = w->perm;
+        for (size_t i = 0; i < m; i++) {
+            size_t p = (size_t)perm[i];
+            rhs[i] = r1[p] + c * (fu[p] * tau - tmp[p]);
+        }
+        wsn_lu_apply(w->S, w->Li, m, w->ld, rhs, w->lu_y, tmp);
+    } else {
+        for (size_t i = 0; i < m; i++)
+            rhs[i] = r1[i] + c * (fu[i] * tau - tmp[i]);
+        wsn_dense_colsum_padded(w->S, w->ld, rhs, m, tmp);
+    }
     for (size_t i = 0; i < m; i++) {
         r1[i] = tmp[i];
         r2[i] += c * tmp[i];
     }
 }
 
-int wsn_factorise(const wsn_model *md, wsn_work *w, double c)
+int wsn_factorise(const wsn_model *md, wsn_work *w, double c, int solves)
 {
+    int lu = w->visc <= 0.0 && solves < WSN_LU_SOLVES;
+    if (w->h_lu == c && w->lu == lu)
+        return 0;
     size_t m = (size_t)md->m, k = m, ld = w->ld;
     double *a = w->S;
     int *piv = w->piv;
@@ -229,8 +245,10 @@ int wsn_factorise(const wsn_model *md, wsn_work *w, double c)
     }
     for (size_t i = 0; i < k; i++)
         a[i * ld + i] += 1.0;
-    if (wsn_dense_invert(a, piv, k, ld) != 0)
+    if (lu ? wsn_lu_factor(a, w->Li, w->perm, piv, m, ld, w->lu_x, w->lu_y)
+           : wsn_dense_invert(a, piv, k, ld))
         return -1;
+    w->lu = lu;
     w->h_lu = c;
     return 0;
 }
@@ -313,7 +331,7 @@ int wsn_cache_restore(const wsn_model *md, wsn_work *w, double h, size_t cols)
         w->cache_cols = cols;
         return 0;
     }
-    if (w->h_lu != md->gamma * hs && wsn_factorise(md, w, md->gamma * hs) != 0)
+    if (wsn_factorise(md, w, md->gamma * hs, md->order * N) != 0)
         return -1;
     for (; w->cache_cols < cols; w->cache_cols++)
         map_column(md, w, w->cache_cols, N, hs, w->phi + w->cache_cols * n);
@@ -331,7 +349,7 @@ int wsn_step(const wsn_model *md, wsn_work *w, double *x, const double *u, doubl
         memcpy(w->y + n, u, WSN_INPUTS * sizeof(double));
         wsn_dense_colsum(w->phi, n, w->y, cols, y, n);
     } else {
-        if (w->h_lu != md->gamma * hs && wsn_factorise(md, w, md->gamma * hs) != 0)
+        if (wsn_factorise(md, w, md->gamma * hs, md->order * N) != 0)
             return -1;
         double *fu = w->t4; /* generalised input force F u (m entries) */
         for (size_t i = 0; i < m; i++) {

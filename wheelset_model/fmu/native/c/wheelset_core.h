@@ -9,6 +9,7 @@
 #define WSN_INPUTS 3   /* torque_excitation, vertical_force_left, vertical_force_right */
 #define WSN_OUTPUTS 9   /* wheel_twist ... wheel_longitudinal_right (rail.linear_model.OUTPUTS) */
 #define WSN_CACHE_COLUMNS 4 /* columns of the held-input step map formed per step */
+#define WSN_LU_SOLVES 25  /* solves per factorisation from which the inverse pays (docs/fmu.md) */
 
 /* Adhesion law of eqs 20-21 in SI: f = a exp(-b v |s|) + c, b per m/s of slip velocity. */
 typedef struct {
@@ -115,8 +116,12 @@ typedef struct {
     double *C;              /* WSN_OUTPUTS x 2m, column-major */
     double y0[WSN_OUTPUTS];
     double h_lu;            /* c = gamma hs of the factorisation below (0: none) */
-    double *S;              /* m x m, inverse of M + c B + c^2 K (columns of ld) */
+    int lu;                 /* its form: 1 LU factors (S, Li, perm), 0 the inverse in S */
+    double *S;              /* m x m: the inverse of M + c B + c^2 K, or its U blocks (lu) */
+    double *Li;             /* m x m: the L blocks of the LU form (wheelset_lu.c) */
     double *Kp;             /* the K of that factorisation, in columns of ld (the solves') */
+    double *lu_x, *lu_y;    /* ld each: the factorisation's scratch, and the solves' */
+    int *perm;              /* m: row i of P S is row perm[i] of S */
     unsigned char zero_piece[8]; /* the model's B0..B_G, K0..K_spin pieces that are all zero */
     int *piv;
     double *t1, *t2, *t3, *t4, *t5, *acc, *y; /* 2m + WSN_INPUTS each */
@@ -170,7 +175,10 @@ void wsn_affine(double *out, size_t len, const double *base, int k, const double
                 const double *coef, const unsigned char *none);
 void wsn_iteration_matrix(double *s, double *kp, const double *B, const double *K, double c,
                           size_t m, size_t ld);
-int wsn_factorise(const wsn_model *md, wsn_work *w, double c);
+/* The iteration matrix for c = gamma hs, factorised for `solves` solves (reused while c and
+ * the form are those of the last): below WSN_LU_SOLVES the LU factors (wheelset_lu.c, cheaper
+ * to form, dearer to solve with), else the Gauss-Jordan inverse.  0, or -1 when singular. */
+int wsn_factorise(const wsn_model *md, wsn_work *w, double c, int solves);
 /* In-place inverse of the column-major m x m a (the step's Gauss-Jordan elimination); piv: m;
  * col: unused (the multipliers stay in their columns).  0, or -1 when a is singular. */
 /* Dense kernels (wheelset_dense.c), column-major with columns of ld >= m rows:
@@ -182,6 +190,13 @@ void wsn_dense_colsum_padded(const double *cols, size_t ld, const double *x, siz
                              double *restrict y);
 int wsn_dense_invert(double *a, int *piv, size_t m, size_t ld);
 int wsn_invert(double *a, int *piv, size_t m, double *col);
+/* wheelset_lu.c: P a = L U in two blocks of coordinates, a -> the U blocks and Li the L blocks
+ * with their diagonal triangles inverted (perm, piv: m; xm, ym: ld of scratch), 0 or -1
+ * (singular); out = a^-1 rhs for b = P rhs, b[i] = rhs[perm[i]] (t: ld of scratch) */
+int wsn_lu_factor(double *a, double *Li, int *perm, int *piv, size_t m, size_t ld, double *xm,
+                  double *ym);
+void wsn_lu_apply(const double *X, const double *Li, size_t m, size_t ld, const double *b,
+                  double *t, double *out);
 /* y = sum_j cols[:, j] x[j] (column-major, m rows, ncols columns) */
 void wsn_colsum(const double *cols, const double *x, size_t ncols, double *y, size_t m);
 void wsn_substep(const wsn_model *md, wsn_work *w, double *y, const double *fu, double hs,
