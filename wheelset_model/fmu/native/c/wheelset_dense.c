@@ -28,15 +28,16 @@ WSN_CLONES static void colsum(const double *cols, size_t ld, const double *x, si
 
 /* ---- in-place Gauss-Jordan inverse ---------------------------------------------------------
  * Of an m x m matrix in columns of ld >= m rows, with partial pivoting; piv (m) records the row
- * interchanges.  Every update is a whole column, and a solve with the inverse is one colsum:
- * for the few dozen coordinates here several times faster than the two triangular solves of an
- * LU factorisation, whose short dependent loops cannot be vectorised.  The inverse costs three
- * times the factorisation's multiply-adds, so a step of few solves per factorisation takes the
- * LU factors in blocks instead (wheelset_lu.c; wsn_factorise chooses).  Two pivots are
- * eliminated per pass over the matrix (the second pivot's column brought up to date first, so the pivots, and every
- * rounding, are those of one pivot at a time): half the loads and stores of the matrix; their
- * multipliers stay in their own columns until the end of the pass.  The step's matrices have ld a multiple of WSN_VEC (rows
- * past m zero, columns aligned to a vector): whole vectors then, without a remainder. */
+ * interchanges.  Every update is a whole column, and a solve with the inverse is one colsum: for
+ * the few dozen coordinates here several times faster than the two triangular solves of an LU
+ * factorisation, whose short dependent loops cannot be vectorised.  The inverse costs three times
+ * the factorisation's multiply-adds, so a step of few solves per factorisation takes the LU
+ * factors in blocks instead (wheelset_lu.c; wsn_factorise chooses).  Two pivots are eliminated per
+ * pass over the matrix (the second pivot's column brought up to date first, so the pivots, and
+ * every rounding, are those of one pivot at a time): half the loads and stores of the matrix;
+ * their multipliers stay in their own columns until the end of the pass.  The step's matrices have
+ * ld a multiple of WSN_VEC (rows past m zero, columns aligned to a vector): whole vectors then,
+ * without a remainder. */
 
 #if defined(__GNUC__)
 /* GCC's vector extension (also in mingw-w64 and clang): one AVX register, or two SSE2 ones */
