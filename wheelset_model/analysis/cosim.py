@@ -290,11 +290,11 @@ def _set(f, var, value):
 
 
 def run_fmpy(system: System, stop_time: float, record: dict, events=(),
-             work_dir: str | Path | None = None) -> dict:
+             work_dir: str | Path | None = None, progress=None) -> dict:
     """The system of :func:`run_libcosim` on fmpy's low-level API, with the same exchange
     (initial values, one output-to-input transfer in Initialization Mode, then per step: step
     every simulator, transfer). Same arguments and result; ``work_dir`` holds the unzipped
-    FMUs (a temporary folder by default)."""
+    FMUs (a temporary folder by default); ``progress(done, total)`` after each step."""
     import tempfile
 
     n = _steps(stop_time, system.step)
@@ -340,6 +340,8 @@ def run_fmpy(system: System, stop_time: float, record: dict, events=(),
                     for v, x in zip(names, vals):
                         out[f"{sim}.{v}"][k] = x
                 transfer()
+                if progress is not None:
+                    progress(k + 1, n)
         finally:
             for f, _ in inst.values():
                 if error is None:

@@ -185,7 +185,7 @@ def run_vehicle(ssp: str | Path, stop_time: float, engine: str = "libcosim",
     if engine == "libcosim":
         return run_ssp_libcosim(ssp, stop_time, record_variables(), progress=progress)
     if engine == "fmpy":
-        return run_ssp_fmpy(ssp, stop_time, record_variables())
+        return run_ssp_fmpy(ssp, stop_time, record_variables(), progress=progress)
     raise WheelsetError([f"engine = {engine!r}: must be 'libcosim' or 'fmpy'"], "vehicle")
 
 

@@ -212,10 +212,11 @@ def run_ssp_libcosim(path: str | Path, stop_time: float, record: dict, events=()
     return out
 
 
-def run_ssp_fmpy(path: str | Path, stop_time: float, record: dict, events=()) -> dict:
+def run_ssp_fmpy(path: str | Path, stop_time: float, record: dict, events=(),
+                 progress=None) -> dict:
     """The package on the fmpy master (:func:`~wheelset_model.analysis.cosim.run_fmpy`: the
     exchange libcosim makes); same result."""
     from wheelset_model.analysis.cosim import run_fmpy
 
     with tempfile.TemporaryDirectory(prefix="wheelset_ssp_") as tmp:
-        return run_fmpy(read_ssp(path, tmp), stop_time, record, events)
+        return run_fmpy(read_ssp(path, tmp), stop_time, record, events, progress=progress)
