@@ -333,7 +333,7 @@ def verify_cosimulation(wheelset_fmu, drive_fmu, model, slip: float, speed: floa
                         drive: DriveParameters = DriveParameters(),
                         runner: Callable[[CosimSetup], CosimRecord] | None = None, *,
                         stop_time: float = 2.0, step: float = 1e-4, pulse: float = 2000.0,
-                        id_pulse: float = 2.0, id_step: float = 1e-5,
+                        id_pulse: float = 0.5, id_step: float = 1e-5,
                         id_duration: float = 0.08, id_sample: float = 2e-5,
                         open_loop: bool = True,
                         preset: str = "full") -> CosimVerification:
