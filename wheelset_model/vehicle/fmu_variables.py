@@ -103,24 +103,24 @@ def body_of(values: dict) -> CarBody:
     return CarBody(params, values["speed_start"], patch)
 
 
+#: The drive FMU's controller parameters -> the AntiSlipController fields they set.
+CONTROLLER_PARAMETERS = {
+    "K_speed": "speed_gain", "tau_speed": "speed_filter", "K_accel": "inertia_gain",
+    "tau_accel": "torsion_filter", "omega_notch": "notch_frequency",
+    "zeta_notch_zero": "notch_zero_damping", "zeta_notch_pole": "notch_pole_damping",
+    "tau_sensor": "sensor_filter", "tau_lead_zero": "lead_zero", "tau_lead_pole": "lead_pole",
+    "omega_notch2": "high_notch_frequency", "zeta_notch2_zero": "high_notch_zero_damping",
+    "zeta_notch2_pole": "high_notch_pole_damping"}
+
+
 def controller_of(values: dict) -> AntiSlipController:
     """The :class:`AntiSlipController` of the bogie drive FMU's parameter ``values``."""
-    v = values
-    return AntiSlipController(v["K_speed"], v["tau_speed"], v["K_accel"], v["tau_accel"],
-                              v["omega_notch"], v["zeta_notch_zero"], v["zeta_notch_pole"],
-                              v["tau_sensor"], v["tau_lead_zero"], v["tau_lead_pole"],
-                              v["omega_notch2"], v["zeta_notch2_zero"], v["zeta_notch2_pole"])
+    return AntiSlipController(**{f: values[k] for k, f in CONTROLLER_PARAMETERS.items()})
 
 
 def controller_values(c: AntiSlipController) -> dict:
     """Inverse of :func:`controller_of`: the drive FMU's controller parameters of ``c``."""
-    return {"K_speed": c.speed_gain, "tau_speed": c.speed_filter, "K_accel": c.inertia_gain,
-            "tau_accel": c.torsion_filter, "omega_notch": c.notch_frequency,
-            "zeta_notch_zero": c.notch_zero_damping, "zeta_notch_pole": c.notch_pole_damping,
-            "tau_sensor": c.sensor_filter, "tau_lead_zero": c.lead_zero,
-            "tau_lead_pole": c.lead_pole, "omega_notch2": c.high_notch_frequency,
-            "zeta_notch2_zero": c.high_notch_zero_damping,
-            "zeta_notch2_pole": c.high_notch_pole_damping}
+    return {k: getattr(c, f) for k, f in CONTROLLER_PARAMETERS.items()}
 
 
 def drive_of(values: dict) -> BogieDrive:
@@ -134,7 +134,7 @@ def drive_of(values: dict) -> BogieDrive:
     _finite(values, DRIVE_PARAMETERS, "bogie drive")
     drive = DriveParameters(values["J_m"], values["k_c"], values["zeta_c"])
     controller = controller_of(values)
-    names = {**{f: k for f, k in zip(_CONTROLLER_FIELDS, controller_values(controller))},
+    names = {**{f: k for k, f in CONTROLLER_PARAMETERS.items()},
              "motor_inertia": "J_m", "coupling_stiffness": "k_c",
              "coupling_damping_ratio": "zeta_c"}
     problems = [_renamed(p, names) for p in drive.validate() + controller.validate()]
@@ -143,13 +143,6 @@ def drive_of(values: dict) -> BogieDrive:
     if problems:  # named as the FMU names them
         raise WheelsetError(problems, "bogie drive")
     return BogieDrive(drive, controller, values["r"])
-
-
-#: AntiSlipController's fields in the order of :func:`controller_values`' keys.
-_CONTROLLER_FIELDS = ("speed_gain", "speed_filter", "inertia_gain", "torsion_filter",
-                      "notch_frequency", "notch_zero_damping", "notch_pole_damping",
-                      "sensor_filter", "lead_zero", "lead_pole", "high_notch_frequency",
-                      "high_notch_zero_damping", "high_notch_pole_damping")
 
 
 def _renamed(problem: str, names: dict) -> str:
