@@ -131,3 +131,28 @@ def test_the_struct_view_matches_the_table_of_fields(native_fmus):
 
     nm = native_model(spec.build_simulation({**spec.defaults(), "preset": "paper"}).model)
     assert names == list(model_fields(nm, pole_scan(nm)))
+
+
+def test_the_cheap_pole_bounds_bound_the_exact_ones():
+    """Between refinements a tracked pole's residual bound comes from its anchor, the last
+    point where it was formed (the triangle inequality over the pieces' coefficients: O(pieces)
+    instead of O(pieces·m)); wherever it could decide anything it is formed exactly
+    (``wheelset_poles.c``). The cheap bound must never be below the exact one: checked for
+    every tracked pole, along a ramp in s0 and v through the adhesion peak, the tracking left
+    as it is between the points (the anchors age) and advanced every tenth point."""
+    import ctypes
+
+    for preset in ("full", "paper"):
+        sim = spec.build_simulation({**spec.defaults(), "preset": preset})
+        stp, rho = sim.native(), sim.model.params.adhesion.rho
+        ratio = stp._lib.wsn_stepper_bound_ratio
+        ratio.restype, ratio.argtypes = ctypes.c_double, [ctypes.c_void_p, ctypes.c_void_p]
+        stp.prepare(0.005, V40, rho, 0.0)
+        stp.poles()
+        worst = []
+        for k in range(1, 61):
+            stp.prepare(0.005 + 0.0002 * k, V40 + 0.05 * k, rho, 0.0)  # s0 to 0.017, past the peak
+            worst.append(ratio(stp._md, stp._work))
+            if k % 10 == 0:
+                stp.poles()
+        assert 0.0 < min(worst) and max(worst) <= 1.0 + 1e-12, (min(worst), max(worst))

@@ -87,8 +87,11 @@ void wsn_candidate_products(const wsn_model *md, wsn_work *w, wsn_pole *c)
 {
     size_t m = (size_t)md->m;
     piece_products(md, w->zero_piece, c->v, c->Pv);
-    for (int j = 0; j < NB + NK; j++)
+    for (int j = 0; j < NB + NK; j++) {
         c->s[j] = wsn_cdot(c->w, c->Pv + (size_t)j * m, m);
+        c->pnorm[j] = wsn_cnorm(c->Pv + (size_t)j * m, m);
+    }
+    c->a_res = INFINITY; /* no anchor for these products yet */
     c->sI = wsn_cdot(c->w, c->v, m);
     c->zv = 0.0;
     c->wz = 0.0;
@@ -155,34 +158,96 @@ WSN_CLONES static double residual_norm2(size_t m, cplx rho2, cplx f1, cplx f2, c
     return residual_sum(0, m, rho2, f1, f2, rt, tk, v, Pv, Bz, z0);
 }
 
-void wsn_candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
-{
-    size_t m = (size_t)md->m;
+/* The two-sided Rayleigh functional at the current point (the root nearest the last value) and
+ * the coefficients its residual is formed from */
+typedef struct {
+    cplx rho, d, rho2, f1, f2, rt[NB];
     double tb[NB], tk[NK];
-    wsn_coefficients(md, w, tb, tk);
+} functional;
+
+static void rayleigh(const wsn_model *md, const wsn_work *w, const wsn_pole *c, functional *f)
+{
+    wsn_coefficients(md, w, f->tb, f->tk);
     cplx wBv = 0.0, wKv = 0.0, wBz = 0.0, zz = c->wz * c->zv;
     for (int j = 0; j < NB; j++) {
-        wBv += tb[j] * c->s[j];
-        wBz += tb[j] * c->wBz[j];
+        wBv += f->tb[j] * c->s[j];
+        wBz += f->tb[j] * c->wBz[j];
     }
     for (int j = 0; j < NK; j++)
-        wKv += tk[j] * c->s[NB + j];
+        wKv += f->tk[j] * c->s[NB + j];
     cplx a = c->sI - zz, b = wBv - wBz * c->zv + zz, q = wKv + wBz * c->zv;
     cplx disc = csqrt(b * b - 4.0 * a * q);
     cplx inv2a = conj(a) / (2.0 * abs2(a)); /* 1/(2a) without a complex division */
     cplx r1 = (-b + disc) * inv2a, r2 = (-b - disc) * inv2a;
     cplx rho = abs2(r1 - c->lam) <= abs2(r2 - c->lam) ? r1 : r2;
-    cplx f1 = (1.0 - rho) * c->zv, f2 = rho * (1.0 - rho) * c->zv, rho2 = rho * rho, rt[NB];
+    f->rho = rho;
+    f->f1 = (1.0 - rho) * c->zv;
+    f->f2 = rho * (1.0 - rho) * c->zv;
+    f->rho2 = rho * rho;
     for (int j = 0; j < NB; j++)
-        rt[j] = rho * tb[j];
-    double res = residual_norm2(m, rho2, f1, f2, rt, tk, c->v, c->Pv, w->Bz, md->z0,
-                                w->zero_piece);
-    cplx d = 2.0 * rho * a + b; /* w^H Q~'(rho) v */
-    c->lam = rho;
-    double ad = sqrt(abs2(d)); /* (no hypot on the path of every step: |d| is far from overflow) */
-    c->err = md->pole_safety * c->wnorm * sqrt(res) / (ad > 0 ? ad : 1e-300);
-    if (!isfinite(c->err) || !isfinite(creal(rho)) || !isfinite(cimag(rho)))
+        f->rt[j] = rho * f->tb[j];
+    f->d = 2.0 * rho * a + b; /* w^H Q~'(rho) v */
+}
+
+/* c->lam and c->err from the functional and a residual norm |Q~(rho) v| */
+static void set_bound(const wsn_model *md, wsn_pole *c, const functional *f, double residual)
+{
+    c->lam = f->rho;
+    double ad = sqrt(abs2(f->d)); /* (no hypot on the path of every step: |d| is far from overflow) */
+    c->err = md->pole_safety * c->wnorm * residual / (ad > 0 ? ad : 1e-300);
+    if (!isfinite(c->err) || !isfinite(creal(f->rho)) || !isfinite(cimag(f->rho)))
         c->err = INFINITY;
+}
+
+static void exact_bound(const wsn_model *md, const wsn_work *w, wsn_pole *c, const functional *f)
+{
+    size_t m = (size_t)md->m;
+    double res = residual_norm2(m, f->rho2, f->f1, f->f2, f->rt, f->tk, c->v, c->Pv, w->Bz,
+                                md->z0, w->zero_piece);
+    set_bound(md, c, f, sqrt(res));
+    c->exact = 1;
+    c->a_res = sqrt(res); /* the anchor of the bounds that follow */
+    c->a_rho2 = f->rho2;
+    c->a_f2 = f->f2;
+    for (int j = 0; j < NB; j++) {
+        c->a_rt[j] = f->rt[j];
+        c->a_f1[j] = f->f1 * f->tb[j];
+    }
+    for (int j = 0; j < NK; j++)
+        c->a_tk[j] = f->tk[j];
+}
+
+void wsn_candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
+{
+    functional f;
+    rayleigh(md, w, c, &f);
+    exact_bound(md, w, c, &f);
+}
+
+void wsn_candidate_exact(const wsn_model *md, wsn_work *w, wsn_pole *c)
+{
+    wsn_candidate_update(md, w, c); /* (the root nearest c->lam: the same functional again) */
+}
+
+/* Q~(rho) v - Q~_anchor(rho_a) v is a sum of the products X_j v, v, B-pieces z0 and z0 with the
+ * differences of their coefficients: its norm is at most the sum of |difference| times the
+ * vector's norm (the triangle inequality), and |Q~(rho) v| at most a_res plus that. */
+void wsn_candidate_estimate(const wsn_model *md, wsn_work *w, wsn_pole *c)
+{
+    functional f;
+    rayleigh(md, w, c, &f);
+    if (!isfinite(c->a_res)) {
+        exact_bound(md, w, c, &f);
+        return;
+    }
+    double delta = sqrt(abs2(f.rho2 - c->a_rho2)) * c->vnorm + sqrt(abs2(f.f2 - c->a_f2));
+    for (int j = 0; j < NB; j++)
+        delta += sqrt(abs2(f.rt[j] - c->a_rt[j])) * c->pnorm[j] +
+                 sqrt(abs2(f.f1 * f.tb[j] - c->a_f1[j])) * w->bz0norm[j];
+    for (int j = 0; j < NK; j++)
+        delta += fabs(f.tk[j] - c->a_tk[j]) * c->pnorm[NB + j];
+    set_bound(md, c, &f, c->a_res + delta);
+    c->exact = 0;
 }
 
 /* Inverse iteration at the current point from the candidate's vectors and value. */
@@ -223,6 +288,8 @@ void wsn_direct_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
     c->err = md->pole_safety * wsn_cnorm(c->w, m) * sqrt(res) / (cabs(d) > 0 ? cabs(d) : 1e-300);
     if (!isfinite(c->err) || !isfinite(creal(rho)) || !isfinite(cimag(rho)))
         c->err = INFINITY;
+    c->exact = 1;
+    c->a_res = INFINITY; /* the piece products are gone (scratch): formed again after */
 }
 
 /* One step of inverse iteration with the factors of wsn_q_factor: v <- Q~^-1 v, w <- Q~^-H w,

@@ -90,6 +90,12 @@ void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
             i++;
         w->zero_piece[j] = i == m * m;
     }
+    for (int k = 0; k < 5; k++) {
+        double s = 0.0;
+        for (size_t i = 0; i < m; i++)
+            s += md->Bz0[(size_t)k * m + i] * md->Bz0[(size_t)k * m + i];
+        w->bz0norm[k] = sqrt(s);
+    }
     double _Complex *z = (double _Complex *)p;
     for (int k = 0; k < WSN_MAX_CANDIDATES; k++) {
         w->cand[k].v = z;

@@ -93,6 +93,13 @@ typedef struct {
     double _Complex *v, *w, *Pv; /* m, m, 8m */
     double _Complex s[8], sI, zv, wz, wBz[5];
     double vnorm, wnorm, err;
+    /* err is the first-order bound at this point (exact = 1) or an upper bound of it from the
+     * anchor, the last point where it was formed: there the residual |Q~(rho) v| was a_res,
+     * with rho^2, the B pieces' coefficients rho tb_j, the K pieces' tk_j and the deflation's
+     * (1 - rho) zv tb_j and rho (1 - rho) zv; pnorm: |X_j v| (wheelset_candidate.c) */
+    int exact;
+    double _Complex a_rho2, a_rt[5], a_f1[5], a_f2;
+    double a_tk[3], a_res, pnorm[8];
 } wsn_pole;
 
 /* Per-instance workspace, sized for the model once (wsn_work_size). */
@@ -136,6 +143,7 @@ typedef struct {
     size_t zero_index;        /* the zero pole in the last full solution (2m: none) */
     int stable;
     wsn_pole cand[WSN_MAX_CANDIDATES];
+    double bz0norm[5];        /* |Bz0_k| of the model's B pieces times z0 */
     double *pq;               /* m x m complex LU: real parts, then imaginary parts */
     double *Bz;               /* B(p) z0 (m) */
     int *pq_piv;
@@ -215,6 +223,10 @@ double _Complex wsn_cdot(const double _Complex *a, const double _Complex *b, siz
 double wsn_cnorm(const double _Complex *a, size_t m);
 void wsn_candidate_products(const wsn_model *md, wsn_work *w, wsn_pole *c);
 void wsn_candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c);
+/* The same functional with the bound from the anchor (O(pieces), exact = 0), or formed anew
+ * (exact = 1) where there is no anchor; and the bound formed at the candidate's value. */
+void wsn_candidate_estimate(const wsn_model *md, wsn_work *w, wsn_pole *c);
+void wsn_candidate_exact(const wsn_model *md, wsn_work *w, wsn_pole *c);
 void wsn_direct_update(const wsn_model *md, wsn_work *w, wsn_pole *c);
 void wsn_inverse_step(const wsn_model *md, const wsn_work *w, wsn_pole *c);
 void wsn_candidate_refine(const wsn_model *md, wsn_work *w, wsn_pole *c, int iterations);

@@ -29,6 +29,18 @@ void wsn_conjugate_candidate(const wsn_model *md, const wsn_pole *src, wsn_pole 
     dst->vnorm = src->vnorm;
     dst->wnorm = src->wnorm;
     dst->err = src->err;
+    dst->exact = src->exact;
+    dst->a_res = src->a_res;
+    dst->a_rho2 = conj(src->a_rho2);
+    dst->a_f2 = conj(src->a_f2);
+    for (int j = 0; j < 5; j++) {
+        dst->a_rt[j] = conj(src->a_rt[j]);
+        dst->a_f1[j] = conj(src->a_f1[j]);
+    }
+    for (int j = 0; j < 3; j++)
+        dst->a_tk[j] = src->a_tk[j];
+    for (int j = 0; j < 8; j++)
+        dst->pnorm[j] = src->pnorm[j];
 }
 
 /* y = G x with G = s M~ + B~ (trans = 0) or y = G^H x (trans = 1); M~ = P, B~ = B P + z0 z0^T */

@@ -137,8 +137,28 @@ static int conjugates(const wsn_pole *a, const wsn_pole *b)
     return ok;
 }
 
+/* Candidate i's bound formed exactly (the twin's, conjugated, where it is one: the same bits),
+ * and every twin of the same pole given it. */
+static void make_exact(const wsn_model *md, wsn_work *w, const int *twin, int i)
+{
+    int src = twin[i] >= 0 ? twin[i] : i;
+    if (!w->cand[src].exact)
+        wsn_candidate_exact(md, w, &w->cand[src]);
+    for (int j = 0; j < w->ncand; j++)
+        if (j != src && (twin[j] == src || j == i)) {
+            w->cand[j].err = w->cand[src].err;
+            w->cand[j].exact = 1;
+        }
+}
+
 /* The largest real part from the candidates, refining those that could be it. 0: done,
- * -1: a candidate did not converge (the caller falls back to the full solution). */
+ * -1: a candidate did not converge (the caller falls back to the full solution).
+ * Each candidate's bound is first the cheap one from its anchor (wsn_candidate_estimate); it
+ * is formed exactly wherever it can decide something: for every candidate that could set
+ * `lower` (real part above the largest real part minus bound of the exact ones) and every one
+ * that could reach `lower`.  An upper bound that cannot reach it decides as the exact one
+ * would, so the poles, their refinements and the outputs are those of exact bounds
+ * throughout. */
 static int tracked_maximum(const wsn_model *md, wsn_work *w, double *mr)
 {
     /* The two poles of a pair tracked since their last refinement are exact conjugates, in
@@ -146,34 +166,62 @@ static int tracked_maximum(const wsn_model *md, wsn_work *w, double *mr)
      * under conjugation, bit for bit): the second one's update is the conjugate of the
      * first's, taken instead of formed again (the same bits, at half the work for a pair). */
     cplx start[WSN_MAX_CANDIDATES];
+    int twin[WSN_MAX_CANDIDATES];
     for (int i = 0; i < w->ncand; i++) {
         wsn_pole *c = &w->cand[i];
-        int twin = -1;
+        twin[i] = -1;
         start[i] = c->lam;
-        for (int j = 0; j < i && twin < 0 && cimag(start[i]) != 0.0; j++)
+        for (int j = 0; j < i && twin[i] < 0 && cimag(start[i]) != 0.0; j++)
             if (creal(start[j]) == creal(start[i]) && cimag(start[j]) == -cimag(start[i]) &&
                 conjugates(&w->cand[j], c))
-                twin = j;
-        if (twin >= 0) {
-            c->lam = conj(w->cand[twin].lam);
-            c->err = w->cand[twin].err;
+                twin[i] = j;
+        if (twin[i] >= 0) {
+            c->lam = conj(w->cand[twin[i]].lam);
+            c->err = w->cand[twin[i]].err;
+            c->exact = w->cand[twin[i]].exact;
         } else
-            wsn_candidate_update(md, w, c);
+            wsn_candidate_estimate(md, w, c);
     }
+    int reseeded = 0;
     for (int i = 0; i < w->ncand; i++) { /* a pole lost: not finite, or two on one */
         cplx li = w->cand[i].lam;
         if (!isfinite(creal(li)) || !isfinite(cimag(li)))
             return -1;
         double near = md->duplicate_tolerance * (1.0 + sqrt(abs2(li)));
         for (int j = i + 1; j < w->ncand; j++)
-            if (abs2(li - w->cand[j].lam) <= near * near &&
-                wsn_reseed_candidate(md, w, &w->cand[i], &w->cand[j]) != 0)
-                return -1;
+            if (abs2(li - w->cand[j].lam) <= near * near) {
+                if (wsn_reseed_candidate(md, w, &w->cand[i], &w->cand[j]) != 0)
+                    return -1;
+                reseeded = 1;
+            }
     }
     double floor = md->has_zero ? 0.0 : -INFINITY, lower = floor;
+    for (int i = 0; i < w->ncand; i++) {
+        if (reseeded) /* the twins of this step are not known any more: each one itself */
+            twin[i] = -1;
+        if (reseeded && !w->cand[i].exact)
+            make_exact(md, w, twin, i);
+    }
+    for (;;) { /* lower as with exact bounds throughout */
+        double L = floor;
+        int k = -1;
+        for (int i = 0; i < w->ncand; i++)
+            if (w->cand[i].exact && creal(w->cand[i].lam) - w->cand[i].err > L)
+                L = creal(w->cand[i].lam) - w->cand[i].err;
+        for (int i = 0; i < w->ncand; i++)
+            if (!w->cand[i].exact && creal(w->cand[i].lam) > L &&
+                (k < 0 || creal(w->cand[i].lam) > creal(w->cand[k].lam)))
+                k = i;
+        if (k < 0)
+            break;
+        make_exact(md, w, twin, k);
+    }
     for (int i = 0; i < w->ncand; i++)
         if (creal(w->cand[i].lam) - w->cand[i].err > lower)
             lower = creal(w->cand[i].lam) - w->cand[i].err;
+    for (int i = 0; i < w->ncand; i++) /* every bound that could reach lower: exact */
+        if (!w->cand[i].exact && creal(w->cand[i].lam) + w->cand[i].err >= lower)
+            make_exact(md, w, twin, i);
     /* The candidates' values before any refinement of this step: a candidate that is the exact
      * conjugate of one refined already (the two poles of a pair tracked since their last
      * refinement: every update is symmetric under conjugation, bit for bit) is that one's

@@ -85,3 +85,23 @@ void wsn_stepper_forget(wsn_work *w)
     w->cache_h = 0.0;
     w->cache_cols = 0;
 }
+
+/* For the tests: at the prepared point, each tracked pole's bound from its anchor
+ * (wsn_candidate_estimate) against the bound formed exactly, on the candidates as they are
+ * (both leave the vectors alone; the rest is put back): the largest ratio exact / estimate,
+ * at most 1 where every estimate bounds (0: nothing tracked). */
+double wsn_stepper_bound_ratio(const wsn_model *md, wsn_work *w)
+{
+    double worst = 0.0;
+    for (int i = 0; i < w->ncand; i++) {
+        wsn_pole keep = w->cand[i];
+        wsn_candidate_estimate(md, w, &w->cand[i]);
+        double estimate = w->cand[i].err;
+        wsn_candidate_exact(md, w, &w->cand[i]);
+        double exact = w->cand[i].err;
+        w->cand[i] = keep;
+        if (exact / estimate > worst)
+            worst = exact / estimate;
+    }
+    return worst;
+}
