@@ -257,6 +257,7 @@ void wsn_direct_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
 {
     size_t m = (size_t)md->m;
     cplx *Bv = c->Pv, *Kv = c->Pv + m; /* scratch: the products are formed again after */
+    wsn_ensure_bk(md, w);
     const double *B = w->BK, *K = w->BK + m * m, *z = md->z0;
     for (size_t i = 0; i < m; i++)
         Bv[i] = Kv[i] = 0.0;

@@ -36,7 +36,7 @@ size_t wsn_work_bytes(const wsn_model *md)
     /* the inverted matrices with their columns padded to whole vectors, and their scratch
      * (each aligned to a vector: + WSN_VEC) */
     size_t ld = wsn_padded(m), ld2 = wsn_padded(n);
-    doubles += 3 * ld * m + ld2 * n + 2 * ld + 6 * WSN_VEC;
+    doubles += 4 * ld * m + ld2 * n + 2 * ld + 7 * WSN_VEC;
     return doubles * sizeof(double) + complexes * sizeof(double _Complex) + 5 * m * sizeof(int);
 }
 
@@ -81,6 +81,7 @@ void wsn_work_init(const wsn_model *md, wsn_work *w, void *memory)
     w->lu_x = aligned(p); p = w->lu_x + w->ld;
     w->lu_y = aligned(p); p = w->lu_y + w->ld;
     w->Gi = aligned(p); p = w->Gi + w->ld2 * n;
+    w->S0 = aligned(p); p = w->S0 + w->ld * m;
 
     const double *pieces[8] = {md->B0, md->B_b11, md->B_lat, md->B_N, md->B_G,
                                md->K0, md->K_N, md->K_spin};
@@ -136,8 +137,11 @@ int wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rh
     double bc[4] = {w->b11, 1.0 / v, w->mu0, omega0};
     const double *kp[2] = {md->K_N, md->K_spin};
     double kc[2] = {w->mu0, omega0 * omega0};
-    wsn_affine(w->BK, m * m, md->B0, 4, bp, bc, w->zero_piece + 1);
-    wsn_affine(w->BK + m * m, m * m, md->K0, 2, kp, kc, w->zero_piece + 6);
+    memcpy(w->bcoef, bc, sizeof bc);
+    memcpy(w->kcoef, kc, sizeof kc);
+    w->bk_ready = 0; /* B(p), K(p) when they are read (wsn_ensure_bk) */
+    if (A > 0.0)     /* the realisation below starts from them */
+        wsn_ensure_bk(md, w);
     w->nonlinear = nonlinear;
     w->BKs = w->BK;
     if (nonlinear) { /* A0: without b11 and the mu0 normal-load terms, both in f_c (checked) */
@@ -236,38 +240,6 @@ static void solve_stage(const wsn_model *md, wsn_work *w, double *r, const doubl
     }
 }
 
-int wsn_factorise(const wsn_model *md, wsn_work *w, double c, int solves)
-{
-    int lu = w->visc <= 0.0 && solves < WSN_LU_SOLVES;
-    if (w->h_lu == c && w->lu == lu)
-        return 0;
-    size_t m = (size_t)md->m, k = m, ld = w->ld;
-    double *a = w->S;
-    int *piv = w->piv;
-    if (w->visc > 0.0) { /* the general system: I - c Ag (2m x 2m) */
-        k = 2 * m;
-        ld = w->ld2;
-        a = w->Gi;
-        piv = w->gpiv;
-        for (size_t j = 0; j < k; j++) {
-            for (size_t i = 0; i < k; i++)
-                a[j * ld + i] = -c * w->Ag[j * k + i];
-            for (size_t i = k; i < ld; i++)
-                a[j * ld + i] = 0.0;
-        }
-    } else { /* the second-order form: I + c B + c^2 K (m x m) */
-        wsn_iteration_matrix(a, w->Kp, w->BKs, w->BKs + m * m, c, m, ld);
-    }
-    for (size_t i = 0; i < k; i++)
-        a[i * ld + i] += 1.0;
-    if (lu ? wsn_lu_factor(a, w->Li, w->perm, piv, m, ld, w->lu_x, w->lu_y)
-           : wsn_dense_invert(a, piv, k, ld))
-        return -1;
-    w->lu = lu;
-    w->h_lu = c;
-    return 0;
-}
-
 /* One substep hs of the rational approximation, in place:
  * R(hs A_aug) [y; tau; 1] = sum_j c_j (I - gamma hs A_aug)^-j [y; tau; 1] for the forcing
  * Bin fu held (ramp = 0: tau = 1 throughout) or rising as t/hs from 0 (ramp = 1: the j-th
@@ -281,11 +253,14 @@ void wsn_substep(const wsn_model *md, wsn_work *w, double *y, const double *fu, 
     double gamma = wsn_gamma(md, nl), c = gamma * hs, *acc = w->acc, *tmp = w->t2;
     const double *cf = nl ? md->nl_fractions : md->fractions;
     int order = nl ? md->nl_order : md->order;
-    memset(acc, 0, n * sizeof(double));
     for (int j = 0; j < order; j++) {
         solve_stage(md, w, y, fu, ramp ? (j + 1) * gamma : 1.0, c, tmp);
-        for (size_t i = 0; i < n; i++)
-            acc[i] += cf[j] * y[i];
+        if (j == 0) /* (0 + the first term: the same bits as a sum from zero) */
+            for (size_t i = 0; i < n; i++)
+                acc[i] = cf[0] * y[i];
+        else
+            for (size_t i = 0; i < n; i++)
+                acc[i] += cf[j] * y[i];
     }
     memcpy(y, acc, n * sizeof(double));
 }

@@ -117,6 +117,10 @@ typedef struct {
     double *BK;             /* columns of [B K] (m x 2m, column-major): the linearisation */
     double *BK0;            /* the same without the contact force (the nonlinear step's A0) */
     const double *BKs;      /* what the step integrates: BK, or BK0 with nonlinear contact */
+    int bk_ready;           /* BK is assembled (wsn_ensure_bk: the linear step does not read it) */
+    double bcoef[4], kcoef[2]; /* the coefficients of B_b11, B_lat, B_N, B_G and K_N, K_spin */
+    double *S0;             /* I + c B0 + c^2 K0 in columns of ld, for c = s0_c (0: none) */
+    double s0_c;
     double *P2c;            /* 2 x 2m: h phi2(h A0) B_c of the substep p2_h (nonlinear) */
     double p2_h;
     double f[2];            /* wheel-force deviations at the state of the last step [N] */
@@ -186,6 +190,11 @@ void wsn_affine(double *out, size_t len, const double *base, int k, const double
                 const double *coef, const unsigned char *none);
 void wsn_iteration_matrix(double *s, double *kp, const double *B, const double *K, double c,
                           size_t m, size_t ld);
+/* B(p), K(p) into w->BK unless they are there already (the poles' refinements read them) */
+void wsn_ensure_bk(const wsn_model *md, wsn_work *w);
+/* The linear step's iteration matrix S = I + c B(p) + c^2 K(p) into w->S and K(p) into w->Kp
+ * straight from the pieces (I + c B0 + c^2 K0 kept for the last c) */
+void wsn_direct_iteration(const wsn_model *md, wsn_work *w, double c);
 /* The iteration matrix for c = gamma hs, factorised for `solves` solves (reused while c and
  * the form are those of the last): below WSN_LU_SOLVES the LU factors (wheelset_lu.c, cheaper
  * to form, dearer to solve with), else the Gauss-Jordan inverse.  0, or -1 when singular. */

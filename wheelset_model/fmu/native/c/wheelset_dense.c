@@ -151,17 +151,24 @@ WSN_CLONES static void colsum_padded(const double *cols, size_t ld, const double
                                      size_t ncols, double *restrict y)
 {
     size_t j = 0;
-    memset(y, 0, ld * sizeof(double));
+    if (ncols < 8)
+        memset(y, 0, ld * sizeof(double));
     for (; j + 8 <= ncols; j += 8) { /* two groups of four per pass: y loaded and stored once */
         const double *c0 = cols + j * ld, *c1 = c0 + ld, *c2 = c1 + ld, *c3 = c2 + ld,
                      *c4 = c3 + ld, *c5 = c4 + ld, *c6 = c5 + ld, *c7 = c6 + ld;
         const double x0 = x[j], x1 = x[j + 1], x2 = x[j + 2], x3 = x[j + 3], x4 = x[j + 4],
                      x5 = x[j + 5], x6 = x[j + 6], x7 = x[j + 7];
         size_t q = 0;
-        VLOOP(q, ld) {
-            V(y) += (CV(c0) * x0 + CV(c1) * x1) + (CV(c2) * x2 + CV(c3) * x3);
-            V(y) += (CV(c4) * x4 + CV(c5) * x5) + (CV(c6) * x6 + CV(c7) * x7);
-        }
+        if (j == 0) /* the first pass sets y (0 + the sum: the same bits) */
+            VLOOP(q, ld) {
+                V(y) = (CV(c0) * x0 + CV(c1) * x1) + (CV(c2) * x2 + CV(c3) * x3);
+                V(y) += (CV(c4) * x4 + CV(c5) * x5) + (CV(c6) * x6 + CV(c7) * x7);
+            }
+        else
+            VLOOP(q, ld) {
+                V(y) += (CV(c0) * x0 + CV(c1) * x1) + (CV(c2) * x2 + CV(c3) * x3);
+                V(y) += (CV(c4) * x4 + CV(c5) * x5) + (CV(c6) * x6 + CV(c7) * x7);
+            }
     }
     for (; j + 4 <= ncols; j += 4) {
         const double *c0 = cols + j * ld, *c1 = c0 + ld, *c2 = c1 + ld, *c3 = c2 + ld;

@@ -14,6 +14,14 @@
 #include <math.h>
 #include <string.h>
 
+/* the few vectors product() zeroes are stored in the loop, not by a call to memset (GCC turns
+ * the loop into one) */
+#if defined(__GNUC__) && !defined(__clang__)
+#define WSN_NO_MEMSET __attribute__((optimize("no-tree-loop-distribute-patterns")))
+#else
+#define WSN_NO_MEMSET
+#endif
+
 #if defined(__GNUC__)
 typedef double wsn_v4 __attribute__((vector_size(WSN_VEC * sizeof(double)), aligned(8)));
 #define VLOOP(q, rows) for (; q + WSN_VEC <= (rows); q += WSN_VEC)
@@ -208,7 +216,10 @@ WSN_INLINE void upper_inverse(double *a, size_t ld, size_t o, size_t s, double *
 WSN_INLINE void product(const double *Z, size_t ld, const double *x, size_t j0, size_t j1,
                         int shape, size_t lo, size_t hi, double *restrict y)
 {
-    memset(y + lo, 0, (hi - lo) * sizeof(double));
+    { /* (a few whole vectors: lo and hi are multiples of WSN_VEC; stored here, no call) */
+        size_t q = lo;
+        VLOOP(q, hi) V(y) = (wsn_v4){0.0};
+    }
     size_t j = j0;
     for (; j + 8 <= j1; j += 8) {
         size_t a = shape == 1 ? j : lo, b = shape == 2 ? wsn_padded(j + 8) : hi, q = a;
@@ -238,7 +249,7 @@ WSN_INLINE void product(const double *Z, size_t ld, const double *x, size_t j0, 
 /* a (m x m, columns of ld) -> [U11^-1 U12; 0 U22^-1] in place, Y = [L11^-1 0; L21 L11^-1
  * L22^-1],
  * perm: row i of P a is row perm[i] of a.  piv: m; xm, ym: ld each.  0, or -1 (singular). */
-WSN_CLONES static int factor(double *a, double *Y, int *perm, int *piv, size_t m, size_t ld,
+WSN_CLONES WSN_NO_MEMSET static int factor(double *a, double *Y, int *perm, int *piv, size_t m, size_t ld,
                              double *restrict xm, double *restrict ym)
 {
     if (lu(a, piv, m, ld, xm, ym) != 0)
@@ -267,7 +278,7 @@ WSN_CLONES static int factor(double *a, double *Y, int *perm, int *piv, size_t m
 }
 
 /* x = U^-1 L^-1 b (b = P rhs, m entries) with the factors of `factor`; t: ld of scratch */
-WSN_CLONES static void apply(const double *X, const double *Y, size_t m, size_t ld,
+WSN_CLONES WSN_NO_MEMSET static void apply(const double *X, const double *Y, size_t m, size_t ld,
                              const double *b, double *restrict t, double *restrict x)
 {
     size_t h = split(m);

@@ -80,6 +80,7 @@ int wsn_reseed_candidate(const wsn_model *md, wsn_work *w, const wsn_pole *keep,
     }
     if (w->ncand >= WSN_MAX_CANDIDATES) /* the scratch below is the last slot */
         return -1;
+    wsn_ensure_bk(md, w); /* (deflated_g reads B) */
     double off = 1e-3 * (1.0 + cabs(keep->lam));
     cplx sigma = keep->lam + off, *gk = lost->Pv, *hk = lost->Pv + m;
     deflated_g(md, w, keep->lam + sigma, keep->v, gk, 0);

@@ -70,6 +70,7 @@ static int full_solution(const wsn_model *md, wsn_work *w)
 {
     size_t m = (size_t)md->m, n = 2 * m;
     double *A = w->A;
+    wsn_ensure_bk(md, w);
     const double *B = w->BK, *K = w->BK + m * m;
     memset(A, 0, n * n * sizeof(double));
     for (size_t i = 0; i < m; i++) {

@@ -88,7 +88,11 @@ WSN_CLONES static int factor(const wsn_model *md, wsn_work *w, cplx l)
 }
 
 /* (a cloned function must be static: its resolver would be exported otherwise) */
-int wsn_q_factor(const wsn_model *md, wsn_work *w, cplx l) { return factor(md, w, l); }
+int wsn_q_factor(const wsn_model *md, wsn_work *w, cplx l)
+{
+    wsn_ensure_bk(md, w); /* B(p), K(p): assembled when first read at a point */
+    return factor(md, w, l);
+}
 int wsn_pq_factor(const wsn_model *md, wsn_work *w) { return pq_lu(w, (size_t)md->m); }
 
 /* b <- Q^{-1} b (trans = 0) or Q^{-H} b (trans = 1) with the factors of q_factor (real and
