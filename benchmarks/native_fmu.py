@@ -21,6 +21,11 @@ SCENARIOS = {"ramp": ("ramp", (), "linear contact, s0 and v ramping (1 m/s²), t
              "constant": ("constant", (), "linear contact, every input held")}
 
 
+#: Alternating rounds of each run: the machine is shared, and a burst of other work in one run
+#: lifts its mean (every step counts) without being the FMU's cost; the lowest of three is.
+ROUNDS = 3
+
+
 def _build(tmp: Path) -> dict:
     from wheelset_model.fmu import build_fmu, slave_source
     from wheelset_model.fmu.native import build_native_fmu
@@ -58,13 +63,16 @@ def native_fmu(quick: bool) -> None:
                         "-ldl", "-lm"], check=True)
         dirs = _build(tmp)
         print(f"whole runs of {steps} steps of 1 ms in one compiled importer, every step timed "
-              "from the first [us]; native and Python alternating, two rounds")
+              f"from the first [us]; native and Python alternating, {ROUNDS} rounds: of each, the "
+              "run of the lowest mean (the others' figures: the same run), its median the "
+              "lowest median")
         for name, (scenario, starts, what) in SCENARIOS.items():
             res = {"native": [], "python": []}
-            for _ in range(2):
+            for _ in range(ROUNDS):
                 for k in ("native", "python"):
                     res[k].append(_run(host, *dirs[k], scenario, steps, starts=starts))
-            best = {k: min(v, key=lambda r: r["median"]) for k, v in res.items()}
+            best = {k: dict(min(v, key=lambda r: r["mean"]),
+                            median=min(r["median"] for r in v)) for k, v in res.items()}
             n, p = best["native"], best["python"]
             print(f"  {name} ({what}):")
             for k, r in best.items():

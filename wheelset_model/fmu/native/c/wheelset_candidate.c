@@ -165,7 +165,20 @@ typedef struct {
     double tb[NB], tk[NK];
 } functional;
 
-static void rayleigh(const wsn_model *md, const wsn_work *w, const wsn_pole *c, functional *f)
+/* sqrt(z), principal branch, in real square roots (the hot path's libm csqrt handles the
+ * special values this one never sees; the same to a few units in the last place) */
+static cplx principal_sqrt(cplx z)
+{
+    double x = creal(z), y = cimag(z), r = sqrt(x * x + y * y);
+    if (r == 0.0)
+        return 0.0;
+    double t = sqrt(0.5 * (r + fabs(x)));
+    return x >= 0.0 ? t + I * (y / (2.0 * t)) : fabs(y) / (2.0 * t) + I * copysign(t, y);
+}
+
+/* a, b, q of w^H Q~(l) v = a l^2 + b l + q at the current point, and the pieces' coefficients */
+static void quadratic(const wsn_model *md, const wsn_work *w, const wsn_pole *c, functional *f,
+                      cplx *a, cplx *b, cplx *q)
 {
     wsn_coefficients(md, w, f->tb, f->tk);
     cplx wBv = 0.0, wKv = 0.0, wBz = 0.0, zz = c->wz * c->zv;
@@ -175,11 +188,14 @@ static void rayleigh(const wsn_model *md, const wsn_work *w, const wsn_pole *c, 
     }
     for (int j = 0; j < NK; j++)
         wKv += f->tk[j] * c->s[NB + j];
-    cplx a = c->sI - zz, b = wBv - wBz * c->zv + zz, q = wKv + wBz * c->zv;
-    cplx disc = csqrt(b * b - 4.0 * a * q);
-    cplx inv2a = conj(a) / (2.0 * abs2(a)); /* 1/(2a) without a complex division */
-    cplx r1 = (-b + disc) * inv2a, r2 = (-b - disc) * inv2a;
-    cplx rho = abs2(r1 - c->lam) <= abs2(r2 - c->lam) ? r1 : r2;
+    *a = c->sI - zz;
+    *b = wBv - wBz * c->zv + zz;
+    *q = wKv + wBz * c->zv;
+}
+
+/* the functional's value rho and what its residual is formed from */
+static void at_value(const wsn_pole *c, functional *f, cplx rho, cplx a, cplx b)
+{
     f->rho = rho;
     f->f1 = (1.0 - rho) * c->zv;
     f->f2 = rho * (1.0 - rho) * c->zv;
@@ -187,6 +203,16 @@ static void rayleigh(const wsn_model *md, const wsn_work *w, const wsn_pole *c, 
     for (int j = 0; j < NB; j++)
         f->rt[j] = rho * f->tb[j];
     f->d = 2.0 * rho * a + b; /* w^H Q~'(rho) v */
+}
+
+static void rayleigh(const wsn_model *md, const wsn_work *w, const wsn_pole *c, functional *f)
+{
+    cplx a, b, q;
+    quadratic(md, w, c, f, &a, &b, &q);
+    cplx disc = principal_sqrt(b * b - 4.0 * a * q);
+    cplx inv2a = conj(a) / (2.0 * abs2(a)); /* 1/(2a) without a complex division */
+    cplx r1 = (-b + disc) * inv2a, r2 = (-b - disc) * inv2a;
+    at_value(c, f, abs2(r1 - c->lam) <= abs2(r2 - c->lam) ? r1 : r2, a, b);
 }
 
 /* c->lam and c->err from the functional and a residual norm |Q~(rho) v| */
@@ -226,7 +252,11 @@ void wsn_candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c)
 
 void wsn_candidate_exact(const wsn_model *md, wsn_work *w, wsn_pole *c)
 {
-    wsn_candidate_update(md, w, c); /* (the root nearest c->lam: the same functional again) */
+    functional f; /* at the functional of this point, c->lam (wsn_candidate_estimate) */
+    cplx a, b, q;
+    quadratic(md, w, c, &f, &a, &b, &q);
+    at_value(c, &f, c->lam, a, b);
+    exact_bound(md, w, c, &f);
 }
 
 /* Q~(rho) v - Q~_anchor(rho_a) v is a sum of the products X_j v, v, B-pieces z0 and z0 with the

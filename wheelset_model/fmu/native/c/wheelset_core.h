@@ -233,7 +233,8 @@ double wsn_cnorm(const double _Complex *a, size_t m);
 void wsn_candidate_products(const wsn_model *md, wsn_work *w, wsn_pole *c);
 void wsn_candidate_update(const wsn_model *md, wsn_work *w, wsn_pole *c);
 /* The same functional with the bound from the anchor (O(pieces), exact = 0), or formed anew
- * (exact = 1) where there is no anchor; and the bound formed at the candidate's value. */
+ * (exact = 1) where there is no anchor; and the bound formed exactly at the candidate's value
+ * (the functional of this point, set by the estimate). */
 void wsn_candidate_estimate(const wsn_model *md, wsn_work *w, wsn_pole *c);
 void wsn_candidate_exact(const wsn_model *md, wsn_work *w, wsn_pole *c);
 void wsn_direct_update(const wsn_model *md, wsn_work *w, wsn_pole *c);
