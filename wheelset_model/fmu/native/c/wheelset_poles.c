@@ -197,11 +197,12 @@ static int tracked_maximum(const wsn_model *md, wsn_work *w, double *mr)
             }
     }
     double floor = md->has_zero ? 0.0 : -INFINITY, lower = floor;
-    for (int i = 0; i < w->ncand; i++) {
-        if (reseeded) /* the twins of this step are not known any more: each one itself */
+    if (reseeded) { /* the twins of this step are not known any more: each one itself */
+        for (int i = 0; i < w->ncand; i++)
             twin[i] = -1;
-        if (reseeded && !w->cand[i].exact)
-            make_exact(md, w, twin, i);
+        for (int i = 0; i < w->ncand; i++)
+            if (!w->cand[i].exact)
+                make_exact(md, w, twin, i);
     }
     for (;;) { /* lower as with exact bounds throughout */
         double L = floor;
