@@ -51,14 +51,36 @@ def _copy(unzipped, tmp_path):
     return d
 
 
+#: fmpy.simulate_fmu in a process of its own, as a user's script runs it (the reference below)
+FMPY_SCRIPT = """
+import sys, numpy as np, fmpy
+fmu, out, starts, steps, h = sys.argv[1], sys.argv[2], eval(sys.argv[3]), int(sys.argv[4]), float(sys.argv[5])
+r = fmpy.simulate_fmu(fmu, start_values=starts, stop_time=steps * h, step_size=h, output_interval=h)
+np.save(out, r)
+"""
+
+
+def _fmpy_in_its_own_process(fmu, tmp_path):
+    import subprocess
+
+    out = tmp_path / "fmpy.npy"
+    proc = subprocess.run([sys.executable, "-c", FMPY_SCRIPT, str(fmu), str(out), repr(STARTS),
+                           str(STEPS), repr(H)], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return np.load(out)
+
+
 def test_20_runs_in_a_minimal_environment_equal_fmpy(c_host, unzipped, wheelset_fmu,
-                                                      foreign_python):
+                                                      foreign_python, tmp_path):
+    """The reference is fmpy in a process of its own: in the test process, which has imported
+    every test module and run the session's fixtures, the FMU's Python code shares that
+    interpreter, and the two once differed by 1.1e-9 and 1.9e-9 of the twist's peak (first test
+    of a full run; 3.6e-14 whenever run alone or in a process of its own; cause not found)."""
     env = c_host.clean_env(path_first=foreign_python)
     runs = c_host.run(unzipped, "WheelsetRail", STEPS, H, runs=RUNS, env=env, **STARTS)
     assert [r.returncode for r in runs] == [0] * RUNS, runs[0].stderr[-3000:]
     tables = [host_table(r.stdout) for r in runs]
-    ref = fmpy.simulate_fmu(str(wheelset_fmu), start_values=STARTS, stop_time=STEPS * H,
-                            step_size=H, output_interval=H)
+    ref = _fmpy_in_its_own_process(wheelset_fmu, tmp_path)
     host = tables[0]
     assert len(host["time"]) == len(ref) == STEPS + 1
     np.testing.assert_allclose(host["time"], ref["time"], rtol=0, atol=1e-12)
