@@ -249,7 +249,8 @@ def test_vehicle_fmus_refuse_bad_parameters(vehicle_fmus):
     for fmu, name, value, message in (
             (vehicle_fmus["body"], "patch_scale", 2.0, "patch_scale = 2.0"),
             (vehicle_fmus["body"], "trailing_mass", -1.0, "trailing_mass = -1.0"),
-            (vehicle_fmus["drive"], "tau_sensor", 0.0, "tau_sensor = 0.0")):
+            (vehicle_fmus["drive"], "tau_sensor", 0.0, "tau_sensor = 0.0"),
+            (vehicle_fmus["drive"], "v", 0.0, "refused: v <= 0: inputs must be finite, v > 0")):
         msgs = []
         with pytest.raises(FMICallException):
             fmpy.simulate_fmu(str(fmu), stop_time=0.01, step_size=1e-3,
