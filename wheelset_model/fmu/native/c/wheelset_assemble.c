@@ -116,8 +116,10 @@ void wsn_ensure_bk(const wsn_model *md, wsn_work *w)
     size_t m = (size_t)md->m;
     const double *bp[4] = {md->B_b11, md->B_lat, md->B_N, md->B_G};
     const double *kp[2] = {md->K_N, md->K_spin};
-    affine(w->BK, m * m, md->B0, 4, bp, w->bcoef, w->zero_piece + 1);
-    affine(w->BK + m * m, m * m, md->K0, 2, kp, w->kcoef, w->zero_piece + 6);
+    double tb[5], tk[3]; /* 1 and the pieces' coefficients */
+    wsn_coefficients(md, w, tb, tk);
+    affine(w->BK, m * m, md->B0, 4, bp, tb + 1, w->zero_piece + 1);
+    affine(w->BK + m * m, m * m, md->K0, 2, kp, tk + 1, w->zero_piece + 6);
     w->bk_ready = 1;
 }
 
@@ -132,18 +134,19 @@ void wsn_direct_iteration(const wsn_model *md, wsn_work *w, double c)
     }
     const double *all_b[4] = {md->B_b11, md->B_lat, md->B_N, md->B_G};
     const double *all_k[2] = {md->K_N, md->K_spin}, *bp[4], *kq[2];
-    double cb[4] = {0.0}, ck[2] = {0.0}, kk[2] = {0.0};
+    double cb[4] = {0.0}, ck[2] = {0.0}, kk[2] = {0.0}, tb[5], tk[3];
     int nb = 0, nk = 0;
+    wsn_coefficients(md, w, tb, tk); /* 1 and the pieces' coefficients */
     for (int j = 0; j < 4; j++)
         if (!w->zero_piece[1 + j]) {
             bp[nb] = all_b[j];
-            cb[nb++] = c * w->bcoef[j];
+            cb[nb++] = c * tb[1 + j];
         }
     for (int j = 0; j < 2; j++)
         if (!w->zero_piece[6 + j]) {
             kq[nk] = all_k[j];
-            ck[nk] = c * c * w->kcoef[j];
-            kk[nk++] = w->kcoef[j];
+            ck[nk] = c * c * tk[1 + j];
+            kk[nk++] = tk[1 + j];
         }
     for (int j = nb; j < 4; j++) /* the slots not in use: zeros times a piece read already */
         bp[j] = nb ? bp[0] : md->B0;

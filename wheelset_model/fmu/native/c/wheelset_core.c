@@ -136,9 +136,7 @@ int wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rh
     const double *bp[4] = {md->B_b11, md->B_lat, md->B_N, md->B_G};
     double bc[4] = {w->b11, 1.0 / v, w->mu0, omega0};
     const double *kp[2] = {md->K_N, md->K_spin};
-    double kc[2] = {w->mu0, omega0 * omega0};
-    memcpy(w->bcoef, bc, sizeof bc);
-    memcpy(w->kcoef, kc, sizeof kc);
+    w->v = v; /* (wsn_coefficients: the pieces' coefficients from b11, mu0 and v) */
     w->bk_ready = 0; /* B(p), K(p) when they are read (wsn_ensure_bk) */
     if (A > 0.0)     /* the realisation below starts from them */
         wsn_ensure_bk(md, w);
@@ -174,7 +172,6 @@ int wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rh
     double y0[WSN_OUTPUTS] = {0.0, s0, s0, F0, F0, 0.0, 0.0, 0.0, 0.0};
     memcpy(w->y0, y0, sizeof y0);
     w->s0 = s0;
-    w->v = v;
     w->rho = rho;
     w->scale = scale;
     w->valid = 1;

@@ -118,7 +118,6 @@ typedef struct {
     double *BK0;            /* the same without the contact force (the nonlinear step's A0) */
     const double *BKs;      /* what the step integrates: BK, or BK0 with nonlinear contact */
     int bk_ready;           /* BK is assembled (wsn_ensure_bk: the linear step does not read it) */
-    double bcoef[4], kcoef[2]; /* the coefficients of B_b11, B_lat, B_N, B_G and K_N, K_spin */
     double *S0;             /* I + c B0 + c^2 K0 in columns of ld, for c = s0_c (0: none) */
     double s0_c;
     double *P2c;            /* 2 x 2m: h phi2(h A0) B_c of the substep p2_h (nonlinear) */
