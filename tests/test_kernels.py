@@ -46,7 +46,11 @@ print(json.dumps({"compiled": COMPILED, "x": xs}))
 
 
 def _run(no_jit: bool) -> dict:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    # one BLAS thread, as the library builds its models (wheelset_model._threads): the reduced
+    # coordinates come from eigenvectors whose signs and round-off change with the thread count
+    # (1 against 2 threads: states of opposite sign), so two processes must build alike
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": "1",
+           "OMP_NUM_THREADS": "1"}
     env.pop("WHEELSET_NO_JIT", None)
     if no_jit:
         env["WHEELSET_NO_JIT"] = "1"
