@@ -342,6 +342,13 @@ def design_antislip(quick):
 
 
 @benchmark
+def rail_condition(quick):
+    from rail_condition import rail_condition as run
+
+    run(quick)
+
+
+@benchmark
 def vehicle(quick):
     from vehicle import vehicle as run
 

@@ -30,33 +30,45 @@ def test_chebyshev_coefficients_of_a_polynomial():
                                atol=1e-14)
 
 
-def _box_step(model, h, p0, p1):
+def _box_step(model, h, *points):
     d = Discretiser(model, "fast")
-    d.step_map(*p0, 0.0, h)
-    step = d.step_map(*p1, 0.0, h)
+    for p in points[:-1]:
+        d.step_map(*p[:2], 0.0, h, *p[2:])
+    p = points[-1]
+    step = d.step_map(*p[:2], 0.0, h, *p[2:])
     assert isinstance(step, BoxStep) and d.boxes_built == 1
     return d, step.lb
 
 
+#: operating points of a run that moves in (s0, v), and of one whose adhesion_scale ramps too,
+#: slowly enough for a box over it to pay (1e-5 a step)
+RUNS = {"held": [(0.009, 11.11), (0.009 + 1e-6, 11.11 + 1e-4)],
+        "ramping": [(0.009, 11.11, 1.0), (0.009 + 1e-6, 11.11 + 1e-4, 1.0 - 1e-5),
+                    (0.009 + 2e-6, 11.11 + 2e-4, 1.0 - 2e-5)]}
+
+
+@pytest.mark.parametrize("rail", sorted(RUNS))
 @pytest.mark.parametrize("preset", ["paper", "full"])
-def test_box_error_below_tolerance_and_estimate(models, preset):
+def test_box_error_below_tolerance_and_estimate(models, preset, rail):
     """At random points of a box: the interpolated step map, output map and largest pole
-    real part against the exact ones (the tolerances are the documented ones)."""
+    real part against the exact ones (the tolerances are the documented ones); with the
+    adhesion_scale held (one node in it) and ramping (interpolated over it too)."""
     model, h = models[preset], 1e-3
-    d, lb = _box_step(model, h, (0.009, 11.11), (0.009 + 1e-6, 11.11 + 1e-4))
+    d, lb = _box_step(model, h, *RUNS[rail])
     box = lb.box
+    assert (box.degree[2] > 1) is (rail == "ramping")
     rng = np.random.default_rng(7)
     n, p = lb.n, lb.p
     eye = np.eye(n + p)
     worst = 0.0
     for _ in range(6):
-        s0, v = rng.uniform(box.lo, box.hi)
-        om = model.at(s0, v)
+        s0, v, c = rng.uniform(box.lo, box.hi)
+        om = model.with_adhesion_scale(c).at(s0, v)
         Phi, Gam = discretise(om.A, om.B, h)
         w = energy_weights(om.A)
         g = 1.0 / np.linalg.norm(w[:, None] * Gam, axis=0)
         col = np.r_[1.0 / w, g]
-        step = d.step_map(s0, v, 0.0, h)
+        step = d.step_map(s0, v, 0.0, h, c)
         S = np.column_stack([step.advance(eye[:n, k], eye[n:, k])[0] for k in range(n + p)])
         exact = np.hstack([Phi, Gam])
         err = np.linalg.norm(w[:, None] * (S - exact) * col) / np.linalg.norm(
@@ -263,9 +275,11 @@ def test_fixed_direction_interpolates_the_other():
     usual (a polynomial of degree 3 in v is reproduced to rounding)."""
     from wheelset_model.stepping.chebyshev import Group, build_box
 
-    f = lambda s, v: np.array([1.0 + 0.3 * v - 0.02 * v**3 + s])  # noqa: E731
-    box = build_box(f, [0.01, 10.0], [0.01, 12.0], [Group("f", slice(0, 1), np.ones(1), 1e-12)])
-    assert box.degree[0] == 1
+    f = lambda s, v, c: np.array([1.0 + 0.3 * v - 0.02 * v**3 + s * c])  # noqa: E731
+    box = build_box(f, [0.01, 10.0, 1.0], [0.01, 12.0, 1.0],
+                    [Group("f", slice(0, 1), np.ones(1), 1e-12)])
+    assert box.degree[0] == 1 and box.degree[2] == 1
     for v in (10.0, 10.7, 11.93, 12.0):
-        assert box(0.01, v)[0] == pytest.approx(f(0.01, v)[0], rel=1e-13)
+        assert box(0.01, v)[0] == pytest.approx(f(0.01, v, 1.0)[0], rel=1e-13)
     assert not box.contains(0.0100001, 11.0) and box.contains(0.01, 11.0)
+    assert not box.contains(0.01, 11.0, 0.999)

@@ -132,17 +132,23 @@ def test_wheel_forces_and_substep_rule_against_the_law(nonlinear):
 
 
 def test_chebyshev_basis_and_interpolant():
-    """T_i(x)·T_j(y) by the recurrence against cos(k·arccos x); the formed interpolant and the
-    low-rank product against numpy."""
+    """T_i(x)·T_j(y)·T_k(z) by the recurrence against cos(k·arccos x), and with one node in
+    the third direction bit for bit the two-coordinate product; the formed interpolant and
+    the low-rank product against numpy."""
     rng = np.random.default_rng(5)
-    geo = np.array([0.01, 11.0, 2.0 / 0.002, 2.0 / 0.1])  # centre, 2/width
-    for s, v in ((0.0095, 10.96), (0.011, 11.05), (0.01, 11.0), (0.02, 12.0)):
-        out = np.empty(5 * 9)
-        kernels.box_basis(geo, 5, 9, s, v, out)
-        xs = np.clip((s - geo[0]) * geo[2], -1, 1)
-        xv = np.clip((v - geo[1]) * geo[3], -1, 1)
-        ref = np.outer(np.cos(np.arange(5) * np.arccos(xs)), np.cos(np.arange(9) * np.arccos(xv)))
+    geo = np.array([0.01, 11.0, 0.8, 2.0 / 0.002, 2.0 / 0.1, 2.0 / 0.04])  # centres, 2/widths
+    for s, v, c in ((0.0095, 10.96, 0.79), (0.011, 11.05, 0.82), (0.01, 11.0, 0.8),
+                    (0.02, 12.0, 0.5)):
+        out = np.empty(5 * 9 * 4)
+        kernels.box_basis(geo, 5, 9, 4, s, v, c, out)
+        x = [np.clip((p - geo[d]) * geo[3 + d], -1, 1) for d, p in enumerate((s, v, c))]
+        ref = np.einsum("i,j,k->ijk", *(np.cos(np.arange(n) * np.arccos(xd))
+                                        for n, xd in zip((5, 9, 4), x)))
         assert np.abs(out - ref.ravel()).max() <= 1e-14
+        flat = np.empty(5 * 9)  # the third coordinate held: T_0 = 1 alone
+        kernels.box_basis(geo, 5, 9, 1, s, v, c, flat)
+        np.testing.assert_array_equal(flat, out.reshape(5, 9, 4)[:, :, 0].ravel())
+    out = out[:45]
     coef = rng.standard_normal((4, 6 * 7))
     kept = np.array([0, 3, 10, 20], np.int64)
     G = np.empty((6, 7))  # every entry varies: the whole matrix
@@ -177,11 +183,11 @@ def test_dropping_small_entries_keeps_the_bound():
     # variation is far below the tolerance, 24 that matter
     scale = np.r_[np.zeros(12), np.full(24, 1e-13), np.ones(24)]
 
-    def f(s, v):
+    def f(s, v, c):
         return 3.0 + scale * np.sin(2.0 * v + np.arange(60))
 
     group = Group("g", slice(0, 60), np.ones(60), 1e-8)
-    box = build_box(f, [0.01, 10.0], [0.01, 12.0], [group])
+    box = build_box(f, [0.01, 10.0, 1.0], [0.01, 12.0, 1.0], [group])
     before, est = box.coef.copy(), box.estimate["g"]
     budget = 0.25 * group.tol
     box.drop_entries(group, budget)
@@ -192,7 +198,7 @@ def test_dropping_small_entries_keeps_the_bound():
     for v in np.linspace(10.0, 12.0, 41):
         w = box.weights(0.01, v)
         assert np.linalg.norm(w @ box.coef - w @ before) <= budget
-        assert np.linalg.norm(w @ box.coef - f(0.01, v)) <= box.estimate["g"] * 1.01
+        assert np.linalg.norm(w @ box.coef - f(0.01, v, 1.0)) <= box.estimate["g"] * 1.01
 
 
 def test_linear_step_kernels_against_numpy():

@@ -31,8 +31,6 @@ from wheelset_model.units import KMH_PER_MS
 _INPUT_INDEX = {n: i for i, n in enumerate(INPUTS)}
 #: Operating models kept in the cache.
 CACHE_SIZE = 8
-#: Rail conditions (adhesion_scale values) whose models and discretisations are kept.
-CONDITIONS_KEPT = 4
 
 
 class Outputs(dict):
@@ -111,10 +109,10 @@ class CoSimulation:
         ``fast`` (default) or ``exact`` (:mod:`wheelset_model.stepping.discretisation`).
 
     The rail condition ``adhesion_scale`` (μ(s, v) times a factor, :meth:`set_input`) is an
-    input like s0 and v.  The native core takes it at every step; the Python paths (exact,
-    boxes, nonlinear contact) keep one model, discretiser and integrator per value in use
-    (the last :data:`CONDITIONS_KEPT`): a rail condition that changes in steps (a wet patch)
-    costs one set-up per new value, as a new operating point does.
+    input like s0 and v: the native core takes it at every step, the boxes of ``fast``
+    interpolate over it as over s0 and v (a third coordinate,
+    :mod:`wheelset_model.stepping.discretisation`), and the nonlinear contact's integrator
+    takes it into its force law at every step (its substep maps hold no term of μ).
     """
 
     def __init__(self, model: LinearWheelsetModel, s0: float = 0.009,
@@ -124,60 +122,31 @@ class CoSimulation:
             raise WheelsetError([f"contact_model = {contact_model!r}: must be 'linear' or "
                                  "'nonlinear'"], "contact model")
         self._contact, self._method = contact_model, check_discretisation(discretisation)
-        self._base = model
-        self._conditions: OrderedDict = OrderedDict()  # adhesion_scale -> its model's pieces
-        self._scale = None
-        self._condition(1.0)
+        self.model, self.discretiser = model, Discretiser(model, self._method)
+        self._nonlinear = None
+        if contact_model == "nonlinear":
+            from wheelset_model.rail.nonlinear import NonlinearWheelsetModel
+            from wheelset_model.stepping.nonlinear_integrator import NonlinearIntegrator
+
+            self._nonlinear = NonlinearIntegrator(NonlinearWheelsetModel(model),
+                                                  discretisation=self._method)
         self._stepper = None  # the C core (fmu.native.stepper), or a factory of it, or None
         self._poles_view = None  # the stepper's poles at its current point (_native_poles)
         self._op_cache: OrderedDict = OrderedDict()
         self._last = None  # (key, discretised model) of the last step
-        self._y = None  # ((s0, v, A), discretised model, y) after the last step
+        self._y = None  # ((s0, v, A, scale), discretised model, y) after the last step
         self.state = RuntimeState(0.0, np.zeros(2 * model.m), s0, v, A, np.zeros(len(INPUTS)))
         self.operating_model()  # validates the initial point
-
-    # -- rail condition -------------------------------------------------------------------
-
-    def _condition(self, scale: float) -> None:
-        """Use the model, discretiser, integrator and operating-model cache of adhesion_scale
-        ``scale`` [1], made when first needed.
-
-        Raises
-        ------
-        WheelsetError
-            For a scale outside (0, 1.5] (:func:`~wheelset_model.rail.adhesion.
-            check_adhesion_scale`).
-        """
-        if scale == self._scale:
-            return
-        pieces = self._conditions.get(scale)
-        if pieces is None:
-            model = self._base.with_adhesion_scale(scale)  # raises for a bad scale
-            nonlinear = None
-            if self._contact == "nonlinear":
-                from wheelset_model.rail.nonlinear import NonlinearWheelsetModel
-                from wheelset_model.stepping.nonlinear_integrator import NonlinearIntegrator
-
-                nonlinear = NonlinearIntegrator(NonlinearWheelsetModel(model),
-                                                discretisation=self._method)
-            pieces = (model, Discretiser(model, self._method), nonlinear, OrderedDict())
-            self._conditions[scale] = pieces
-            if len(self._conditions) > CONDITIONS_KEPT:
-                self._conditions.popitem(last=False)
-        else:
-            self._conditions.move_to_end(scale)
-        self.model, self.discretiser, self._nonlinear, self._op_cache = pieces
-        self._scale, self._last = scale, None
 
     # -- operating point ------------------------------------------------------------------
 
     def operating_model(self) -> OperatingModel:
-        """The state-space model at the current (s0, v, A), cached."""
+        """The state-space model at the current (s0, v, A) and adhesion_scale, cached."""
         st = self.state
-        key = (st.s0, st.v, st.A)
+        key = (st.s0, st.v, st.A, st.scale)
         om = self._op_cache.get(key)
         if om is None:
-            om = self.model.at(st.s0, st.v, st.A)
+            om = self.discretiser.model_at(st.scale).at(st.s0, st.v, st.A)
             self._op_cache[key] = om
             if len(self._op_cache) > CACHE_SIZE:
                 self._op_cache.popitem(last=False)
@@ -194,9 +163,7 @@ class CoSimulation:
         """
         st = self.state
         if adhesion_scale is not None:
-            scale = check_adhesion_scale(adhesion_scale)
-            self._condition(scale)
-            st.scale = scale
+            st.scale = check_adhesion_scale(adhesion_scale)
         for name, val in excitations.items():
             if name not in INPUTS:
                 raise WheelsetError([f"{name}: unknown input (allowed: {', '.join(INPUTS)})"],
@@ -216,7 +183,6 @@ class CoSimulation:
         ``INPUTS``; SI) that the caller has checked: the per-step path of the FMU."""
         st = self.state
         if name == "adhesion_scale":
-            self._condition(value)
             st.scale = value
         elif name == "s0":
             st.s0 = value
@@ -268,11 +234,11 @@ class CoSimulation:
         current inputs and step ``h``; the last one is kept aside so that constant inputs
         cost one tuple comparison."""
         st = self.state
-        key = (st.s0, st.v, st.A, h)
+        key = (st.s0, st.v, st.A, h, st.scale)
         last = self._last
         if last is not None and last[0] == key:
             return last[1]
-        dm = self.discretiser.step_map(st.s0, st.v, st.A, h)
+        dm = self.discretiser.step_map(st.s0, st.v, st.A, h, st.scale)
         self._last = (key, dm)
         return dm
 
@@ -316,7 +282,7 @@ class CoSimulation:
             # y0 here, the same arithmetic as outputs() at a point not stepped yet
             box = isinstance(dm, BoxStep)
             x = self._nonlinear.advance(st.x, st.u, st.s0, st.v, st.A, h, st.time, None,
-                                        dm if box else None)
+                                        dm if box else None, st.scale)
             y = self._nonlinear.last_output if box else dm.output(x, st.u)
             return dm, x, y, True  # the integrator raises on a state that is not finite
         x, y = dm.advance(st.x, st.u)
@@ -339,7 +305,7 @@ class CoSimulation:
         if self._nonlinear is not None:  # the full law at the actual slips (eq 23)
             st = self.state
             out["adhesion_force_left"], out["adhesion_force_right"] = (
-                self._nonlinear.wheel_forces(st.x, st.s0, st.v, st.A))
+                self._nonlinear.wheel_forces(st.x, st.s0, st.v, st.A, st.scale))
         return out
 
     # -- state ------------------------------------------------------------------------------
@@ -354,7 +320,6 @@ class CoSimulation:
         if state.x.shape != self.state.x.shape:
             raise WheelsetError([f"state has {state.x.size} entries, this model needs "
                                  f"{self.state.x.size}"], "setFMUstate")
-        self._condition(state.scale)
         self.state = RuntimeState(state.time, state.x.copy(), state.s0, state.v, state.A,
                                   state.u.copy(), state.scale)
         self._y = None

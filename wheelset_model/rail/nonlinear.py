@@ -37,6 +37,7 @@ slip reaches |s| ≥ 1 (s ≤ −1: the wheel turns backwards) or the state is n
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, replace
 
@@ -197,6 +198,25 @@ class NonlinearWheelsetModel:
         R[3::6] = 1.0
         rho = self.linear.basis[:M.shape[0]].T @ (M @ R)  # the wheelset's rows (no track)
         return rho, float(R @ M @ R)
+
+    def with_adhesion_scale(self, scale: float) -> "NonlinearWheelsetModel":
+        """This model on another rail condition: μ(s, v) times ``scale`` [1]
+        (:meth:`~wheelset_model.rail.linear_model.LinearWheelsetModel.with_adhesion_scale`);
+        a light copy sharing the creep rows and the axle's torque row.  The split's linear
+        part (A0, B, B_c, C_c, C_n of :meth:`at`) holds no term of μ, so it is the same on
+        every rail; the law, μ0 and b11 scale.  ``scale = 1`` returns this model.
+
+        Raises
+        ------
+        WheelsetError
+            For a scale outside (0, 1.5].
+        """
+        linear = self.linear.with_adhesion_scale(scale)
+        if linear is self.linear:
+            return self
+        out = copy.copy(self)
+        out.linear = linear
+        return out
 
     @property
     def polar_inertia(self) -> float:

@@ -1,9 +1,13 @@
 """Tensor Chebyshev interpolation of matrix-valued functions on a box, with error estimates.
 
 Used by :mod:`wheelset_model.stepping.discretisation` to represent the discretised model as a
-function of the operating point p = (s0, v) over a box ``lo ≤ p ≤ hi``:
+function of the operating point and rail condition p = (s0, v, c) (c: ``adhesion_scale``) over
+a box ``lo ≤ p ≤ hi``:
 
-    f(p) ≈ Σ_(i,j) c_ij T_i(ŝ) T_j(v̂),        ŝ, v̂ ∈ [−1, 1]
+    f(p) ≈ Σ_(i,j,k) c_ijk T_i(ŝ) T_j(v̂) T_k(ĉ),        ŝ, v̂, ĉ ∈ [−1, 1]
+
+A coordinate of zero width (held fixed on the box) has one node: the box is then one of
+fewer dimensions, and its values are bit for bit those of that lower-dimensional box.
 
 Nodes are Chebyshev–Lobatto points (nested: 3, 5, 9, 17 per direction, values are reused
 when a direction is refined).  The coefficients come from a DCT-I along each axis.
@@ -61,13 +65,27 @@ def chebyshev_coefficients(values: np.ndarray, axis: int) -> np.ndarray:
     return c
 
 
+#: Coordinates of a box: s0 [1], v [m/s], adhesion_scale [1].
+DIMENSIONS = 3
+
+
 def tail_norm(norms: np.ndarray, axis: int) -> float:
-    """Sum of the last two coefficient rows along ``axis`` of a 2-D array of coefficient norms
-    (further axes summed too): the interpolation error estimate in that direction; 0 for a
-    direction with one node (held fixed: nothing to interpolate)."""
+    """Sum of the last two coefficient rows along ``axis`` of an array of coefficient norms
+    on the grid (its first :data:`DIMENSIONS` axes, summed; the largest over any further
+    axis): the interpolation error estimate in that direction; 0 for a direction with one
+    node (held fixed: nothing to interpolate)."""
     if norms.shape[axis] == 1:
         return 0.0
-    return float(np.abs(np.take(norms, [-2, -1], axis=axis)).sum(axis=(0, 1)).max())
+    return float(np.abs(np.take(norms, [-2, -1], axis=axis)).sum(
+        axis=tuple(range(DIMENSIONS))).max())
+
+
+def grid_coefficients(values: np.ndarray) -> np.ndarray:
+    """Tensor Chebyshev coefficients of values on the grid (its first :data:`DIMENSIONS`
+    axes)."""
+    for axis in range(DIMENSIONS):
+        values = chebyshev_coefficients(values, axis)
+    return values
 
 
 @dataclass
@@ -86,7 +104,7 @@ class Group:
 
 class BoxFailed(Exception):
     """The function cannot be resolved on the box with the allowed nodes; ``direction`` is
-    the coordinate (0: s0, 1: v) that needs more."""
+    the coordinate (0: s0, 1: v, 2: adhesion_scale) that needs more."""
 
     def __init__(self, message, direction):
         super().__init__(message)
@@ -95,13 +113,13 @@ class BoxFailed(Exception):
 
 @dataclass
 class ChebyshevBox:
-    """Interpolant on ``lo ≤ p ≤ hi`` (2 coordinates).
+    """Interpolant on ``lo ≤ p ≤ hi`` (coordinates s0, v, adhesion_scale).
 
     Attributes
     ----------
-    lo, hi : ndarray (2,)
+    lo, hi : ndarray (3,)
         Box corners.
-    kept : list of (i, j)
+    kept : list of (i, j, k)
         Coefficients kept after truncation.
     coef : ndarray (len(kept), L)
         Kept coefficients of the flattened value.
@@ -110,7 +128,7 @@ class ChebyshevBox:
     estimate : dict
         Group name -> error estimate (interpolation + truncation) in the group's norm.
     nodes : list
-        ((s, v), value) at every node, row by row (s index outer).
+        ((s, v, c), value) at every node, row by row (s index outer, c inner).
     """
 
     lo: np.ndarray
@@ -122,12 +140,13 @@ class ChebyshevBox:
     nodes: list
 
     def __post_init__(self):
-        self.kept_flat = np.array([i * self.degree[1] + j for i, j in self.kept], int)
+        ns, nv, nc = self.degree
+        self.kept_flat = np.array([(i * nv + j) * nc + k for i, j, k in self.kept], int)
         lo, hi = self.lo.tolist(), self.hi.tolist()
         self._centre = [0.5 * (a + b) for a, b in zip(lo, hi)]
         self._scale = [0.0 if b == a else 2.0 / (b - a) for a, b in zip(lo, hi)]
         self._lo, self._hi = lo, hi
-        #: (centre ŝ, centre v̂, scale ŝ, scale v̂) for :func:`~wheelset_model.stepping.kernels.box_basis`
+        #: (centres, then 2/widths) for :func:`~wheelset_model.stepping.kernels.box_basis`
         self.geometry = np.array(self._centre + self._scale)
         self.kept_flat = np.ascontiguousarray(self.kept_flat, np.int64)
         self.coef = np.ascontiguousarray(self.coef)
@@ -167,43 +186,52 @@ class ChebyshevBox:
             int(np.sum(depth >= k + 1)) for k in range(1, c.shape[0])], np.int64)
         self.estimate[group.name] += dropped
 
-    def contains(self, s: float, v: float) -> bool:
-        lo, hi = self._lo, self._hi
-        return lo[0] <= s <= hi[0] and lo[1] <= v <= hi[1]
+    @property
+    def size(self) -> int:
+        """Nodes of the grid (the length of :meth:`basis`)."""
+        ns, nv, nc = self.degree
+        return ns * nv * nc
 
-    def basis(self, s: float, v: float) -> np.ndarray:
-        """T_i(ŝ)·T_j(v̂) for every node index (i, j), flattened row by row
+    def contains(self, s: float, v: float, c: float = 1.0) -> bool:
+        """Whether (s [1], v [m/s], c [1]) lies in the box."""
+        lo, hi = self._lo, self._hi
+        return lo[0] <= s <= hi[0] and lo[1] <= v <= hi[1] and lo[2] <= c <= hi[2]
+
+    def basis(self, s: float, v: float, c: float = 1.0) -> np.ndarray:
+        """T_i(ŝ)·T_j(v̂)·T_k(ĉ) for every node index (i, j, k), flattened row by row
         (T_k(x) = cos(k·arccos x))."""
-        out = np.empty(self.degree[0] * self.degree[1])
-        kernels.box_basis(self.geometry, self.degree[0], self.degree[1], s, v, out)
+        out = np.empty(self.size)
+        kernels.box_basis(self.geometry, *self.degree, s, v, c, out)
         return out
 
-    def weights(self, s: float, v: float) -> np.ndarray:
-        """Weights of the kept coefficients at (s, v)."""
-        return self.basis(s, v)[self.kept_flat]
+    def weights(self, s: float, v: float, c: float = 1.0) -> np.ndarray:
+        """Weights of the kept coefficients at (s, v, c)."""
+        return self.basis(s, v, c)[self.kept_flat]
 
-    def __call__(self, s: float, v: float) -> np.ndarray:
-        """The interpolated flattened value at (s, v)."""
-        return self.weights(s, v) @ self.coef
+    def __call__(self, s: float, v: float, c: float = 1.0) -> np.ndarray:
+        """The interpolated flattened value at (s, v, c)."""
+        return self.weights(s, v, c) @ self.coef
 
 
 
 def build_box(evaluate, lo, hi, groups, max_nodes: int = 85) -> ChebyshevBox:
-    """Interpolate a function of the operating point on a box.
+    """Interpolate a function of the operating point and rail condition on a box.
 
-    Refines the direction with the larger error estimate until every group's estimate is
+    Refines the direction with the largest error estimate until every group's estimate is
     below a quarter of its tolerance.
 
     Parameters
     ----------
     evaluate : callable
-        ``evaluate(s0, v) -> 1-D array`` (the flattened value; s0 [1], v [m/s]).
-    lo, hi : array_like (2,)
-        Box corners (s0, v).
+        ``evaluate(s0, v, c) -> 1-D array`` (the flattened value; s0 [1], v [m/s],
+        c = adhesion_scale [1]).
+    lo, hi : array_like (3,)
+        Box corners (s0, v, c); a coordinate with lo = hi is held fixed (one node).
     groups : list of Group
         Slices of the value with their norm weights and absolute tolerances.
     max_nodes : int
-        Largest tensor grid allowed.
+        Largest grid in (s0, v) allowed; a box that varies in c too may have
+        ``LEVELS[0]`` (5) times as many nodes.
 
     Returns
     -------
@@ -217,54 +245,53 @@ def build_box(evaluate, lo, hi, groups, max_nodes: int = 85) -> ChebyshevBox:
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     cache = {}
     # a direction of zero width (the operating point has not moved along it) has one node
-    levels = [(1,) if hi[d] == lo[d] else LEVELS for d in (0, 1)]
+    levels = [(1,) if hi[d] == lo[d] else LEVELS for d in range(DIMENSIONS)]
+    limit = max_nodes * (LEVELS[0] if len(levels[2]) > 1 and min(map(len, levels[:2])) > 1
+                         else 1)
 
-    def value(i_s, i_v, level_s, level_v):
+    def value(index, level):
         # index on the finest grid, so nested nodes are evaluated once
-        key = tuple(i * (lv[-1] - 1) // max(lv[level] - 1, 1)
-                    for i, lv, level in ((i_s, levels[0], level_s), (i_v, levels[1], level_v)))
+        key = tuple(i * (lv[-1] - 1) // max(lv[lev] - 1, 1)
+                    for i, lv, lev in zip(index, levels, level))
         if key not in cache:
-            xs = lobatto(levels[0][level_s])[i_s]
-            xv = lobatto(levels[1][level_v])[i_v]
-            p = (0.5 * (lo[0] + hi[0]) + 0.5 * (hi[0] - lo[0]) * xs,
-                 0.5 * (lo[1] + hi[1]) + 0.5 * (hi[1] - lo[1]) * xv)
+            p = tuple(0.5 * (lo[d] + hi[d]) + 0.5 * (hi[d] - lo[d])
+                      * lobatto(levels[d][level[d]])[index[d]] for d in range(DIMENSIONS))
             cache[key] = (p, evaluate(*p))
         return cache[key]
 
-    level = [0, 0]
+    level = [0] * DIMENSIONS
     while True:
-        ns, nv = levels[0][level[0]], levels[1][level[1]]
-        if ns * nv > max_nodes:
-            raise BoxFailed(f"more than {max_nodes} nodes needed on the box {lo}..{hi}",
+        shape = tuple(levels[d][level[d]] for d in range(DIMENSIONS))
+        if np.prod(shape) > limit:
+            raise BoxFailed(f"more than {limit} nodes needed on the box {lo}..{hi}",
                             int(np.argmax(level)))
-        nodes = [[value(i, j, *level) for j in range(nv)] for i in range(ns)]
-        F = np.array([[nd[1] for nd in row] for row in nodes])
-        C = chebyshev_coefficients(chebyshev_coefficients(F, 0), 1)
-        norms = {g.name: np.sqrt(np.sum((C[:, :, g.index] * g.weights) ** 2, axis=2))
+        nodes = [value(index, level) for index in np.ndindex(*shape)]
+        F = np.array([nd[1] for nd in nodes]).reshape(shape + (-1,))
+        C = grid_coefficients(F)
+        norms = {g.name: np.sqrt(np.sum((C[..., g.index] * g.weights) ** 2, axis=-1))
                  for g in groups}
-        tail = [max(tail_norm(nrm, 0) / g.tol for g, nrm in zip(groups, norms.values())),
-                max(tail_norm(nrm, 1) / g.tol for g, nrm in zip(groups, norms.values()))]
+        tail = [max(tail_norm(nrm, d) / g.tol for g, nrm in zip(groups, norms.values()))
+                for d in range(DIMENSIONS)]
         if max(tail) <= 0.25:
             break
         d = int(np.argmax(tail))
         lv = levels[d]
-        if level[d] + 1 >= len(lv) or lv[level[d] + 1] * (nv if d == 0 else ns) > max_nodes:
-            raise BoxFailed(f"direction {d} not resolved with {max_nodes} nodes on the box "
+        if level[d] + 1 >= len(lv) or lv[level[d] + 1] * np.prod(shape) // shape[d] > limit:
+            raise BoxFailed(f"direction {d} not resolved with {limit} nodes on the box "
                             f"{lo}..{hi}", d)
         level[d] += 1
-    keep = np.zeros((ns, nv), bool)
+    keep = np.zeros(shape, bool)
     estimate = {}
     for g in groups:
         nrm = norms[g.name]
         order = np.argsort(nrm, axis=None)
         dropped = np.cumsum(nrm.ravel()[order]) <= 0.25 * g.tol
-        need = np.ones(ns * nv, bool)
+        need = np.ones(nrm.size, bool)
         need[order[dropped]] = False
-        keep |= need.reshape(ns, nv)
-        estimate[g.name] = float(max(tail_norm(nrm, 0), tail_norm(nrm, 1))
-                                 + nrm[~need.reshape(ns, nv)].sum())
-    keep[0, 0] = True  # the mean comes first (callers rely on it)
-    kept = [(int(i), int(j)) for i, j in zip(*np.nonzero(keep))]
-    coef = np.array([C[i, j] for i, j in kept])
-    flat_nodes = [nd for row in nodes for nd in row]
-    return ChebyshevBox(lo, hi, kept, coef, (ns, nv), estimate, flat_nodes)
+        keep |= need.reshape(shape)
+        estimate[g.name] = float(max(tail_norm(nrm, d) for d in range(DIMENSIONS))
+                                 + nrm[~need.reshape(shape)].sum())
+    keep[0, 0, 0] = True  # the mean comes first (callers rely on it)
+    kept = [tuple(int(i) for i in ijk) for ijk in zip(*np.nonzero(keep))]
+    coef = np.array([C[ijk] for ijk in kept])
+    return ChebyshevBox(lo, hi, kept, coef, shape, estimate, nodes)

@@ -19,6 +19,16 @@ Two methods (the FMU parameter ``discretisation``):
     ``max_pole_real`` only when the estimate cannot change the decision; otherwise (near
     the stability boundary) the poles are computed exactly at that step.
 
+The rail condition ``adhesion_scale`` c (μ(s, v) times c) is a third coordinate of the boxes,
+handled like s0 and v: while c is held a box has no width in it (one node: the box is the
+(s0, v) box at that c, bit for bit); once c moves from step to step a box has width in c too,
+when it pays: a box that varies in c has at least five times the nodes of one that does not
+(each node one exact discretisation), so it is built only when c moves slowly enough for the
+box to serve as many steps as it has nodes (:data:`SCALE_BOX_NODES`, then the node count of
+the last such box).  Otherwise the point is discretised exactly, as a new point of ``exact``
+is: a jump of c (a wet patch met at one step) and a fast ramp cost one exact discretisation
+per step, a slow ramp a box now and then.
+
 Nothing here knows which entries depend on the operating point: the boxes are built from
 the model's own :meth:`~wheelset_model.rail.linear_model.LinearWheelsetModel.at`, so any change
 of the physics (new terms, new states) is picked up.  A viscoelastic shaft (A > 0) is
@@ -35,19 +45,22 @@ import numpy as np
 import scipy.linalg as sla
 
 from wheelset_model.errors import WheelsetError
+from wheelset_model.rail.adhesion import MAX_ADHESION_SCALE
 from wheelset_model.rail.linear_model import discretise
 from wheelset_model.rail.terms import MIN_SPEED
 from wheelset_model.stepping.chebyshev import BoxFailed
 from wheelset_model.stepping.step_maps import NO_GEOMETRY, BoxStep, ExactStep, LinearBox
 from wheelset_model.stepping.tolerances import (CACHE_SIZE, DISCRETISATIONS, MAX_SHRINK,
-                                                MIN_SLIP_WIDTH, SLIP_WIDTH, SPEED_ONLY_WIDENING,
-                                                SPEED_WIDTH, TOL_OUTPUT,
+                                                MIN_SLIP_WIDTH, SCALE_BOX_NODES, SCALE_WIDTH,
+                                                SLIP_WIDTH,
+                                                SPEED_ONLY_WIDENING, SPEED_WIDTH, TOL_OUTPUT,
                                                 TOL_POLE, TOL_STEP, ZERO_BAND, column_weights,
                                                 energy_weights)
 
 #: the discretised models and tolerances live in step_maps / tolerances; named here too
 __all__ = ["BoxStep", "CACHE_SIZE", "DISCRETISATIONS", "Discretiser", "ExactStep", "LinearBox",
-           "MAX_SHRINK", "MIN_SLIP_WIDTH", "NO_GEOMETRY", "SLIP_WIDTH", "SPEED_WIDTH",
+           "MAX_SHRINK", "MIN_SLIP_WIDTH", "NO_GEOMETRY", "SCALE_BOX_NODES", "SCALE_WIDTH", "SLIP_WIDTH",
+           "SPEED_WIDTH",
            "TOL_OUTPUT", "TOL_POLE", "TOL_STEP", "ZERO_BAND", "box_bounds",
            "check_discretisation", "column_weights", "energy_weights"]
 
@@ -81,11 +94,24 @@ class Discretiser:
         self._points: OrderedDict = OrderedDict()
         self._boxes: dict = {}
         self._widths = {}
+        self._scale_nodes = {}  # nodes of the last box with width in adhesion_scale
         self._last = {}
+        self._models: OrderedDict = OrderedDict()  # adhesion_scale -> the model on that rail
         self._origin = None  # the first operating point (box_bounds)
         self.boxes_built = self.exact_points = 0
 
-    def step_map(self, s0: float, v: float, A: float, h: float):
+    def model_at(self, c: float):
+        """The model on the rail condition adhesion_scale ``c`` [1]
+        (:meth:`~wheelset_model.rail.linear_model.LinearWheelsetModel.with_adhesion_scale`:
+        a light copy sharing the assembled matrices), the last few kept."""
+        model = self._models.get(c)
+        if model is None:
+            model = self._models[c] = self.model.with_adhesion_scale(c)  # raises for a bad c
+            if len(self._models) > CACHE_SIZE:
+                self._models.popitem(last=False)
+        return model
+
+    def step_map(self, s0: float, v: float, A: float, h: float, c: float = 1.0):
         """The discretised model at an operating point.
 
         Parameters
@@ -94,6 +120,8 @@ class Discretiser:
             Slip [1], speed [m/s], viscosity [1].
         h : float
             Step [s].
+        c : float
+            Rail condition adhesion_scale [1] (μ(s, v) times c).
 
         Returns
         -------
@@ -106,9 +134,10 @@ class Discretiser:
         WheelsetError
             For an invalid operating point (from the model).
         """
-        key = (s0, v, A, h)
-        last = self._last.get(h) or (s0, v)
-        self._last[h] = (s0, v)
+        key = (s0, v, A, h, c)
+        last = self._last.get(h) or (s0, v, c)
+        moved = c != last[2]  # the rail condition changed at this step
+        self._last[h] = (s0, v, c)
         if self._origin is None:
             self._origin = (s0, v)
         hit = self._points.get(key)
@@ -119,49 +148,61 @@ class Discretiser:
             boxes = self._boxes.get(h)
             if boxes is not None:  # a second point: interpolate
                 for i, lb in enumerate(boxes):
-                    if lb.box.contains(s0, v):
+                    if lb.box.contains(s0, v, c):
                         if i:  # the box in use first
                             boxes.insert(0, boxes.pop(i))
-                        return BoxStep(lb, s0, v)
-                lb = self._new_box(s0, v, h, last)
-                if lb is not None:
-                    return BoxStep(lb, s0, v)
+                        return BoxStep(lb, s0, v, c)
+                if not moved or self._scale_box_pays(h, c, last[2]):
+                    lb = self._new_box(s0, v, c, h, last, moved)
+                    if lb is not None:
+                        return BoxStep(lb, s0, v, c)
             else:
                 self._boxes[h] = []
-        step = ExactStep(self.model.at(s0, v, A), h)
+        step = ExactStep(self.model_at(c).at(s0, v, A), h)
         self.exact_points += 1
         self._points[key] = step
         if len(self._points) > CACHE_SIZE:
             self._points.popitem(last=False)
         return step
 
-    def _new_box(self, s0, v, h, last):
-        self.model.at(s0, v, 0.0)  # validates the point (raises WheelsetError)
-        ws, wv = self._widths.get(h, (SLIP_WIDTH * max(abs(s0), MIN_SLIP_WIDTH),
-                                      SPEED_WIDTH * v))
+    def _scale_box_pays(self, h: float, c: float, c_last: float) -> bool:
+        """Whether a box with width in adhesion_scale, built now, would serve at least as
+        many steps as it has nodes, were c to move on at its last rate (module docstring)."""
+        wc = self._widths.get(h, (0.0, 0.0, SCALE_WIDTH))[2]
+        return 1.8 * wc * c >= abs(c - c_last) * self._scale_nodes.get(h, SCALE_BOX_NODES)
+
+    def _new_box(self, s0, v, c, h, last, moved):
+        self.model_at(c).at(s0, v, 0.0)  # validates the point (raises WheelsetError)
+        ws, wv, wc = self._widths.get(h, (SLIP_WIDTH * max(abs(s0), MIN_SLIP_WIDTH),
+                                          SPEED_WIDTH * v, SCALE_WIDTH))
         evaluations = {}
 
-        def evaluate(s, vv):
-            hit = evaluations.get((s, vv))
+        def evaluate(s, vv, cc):
+            hit = evaluations.get((s, vv, cc))
             if hit is None:
-                om = self.model.at(s, vv, 0.0)
+                om = self.model_at(cc).at(s, vv, 0.0)
                 Phi, Gam = discretise(om.A, om.B, h)
                 flat = np.concatenate([np.hstack([Phi, Gam]).ravel(),
                                        np.hstack([om.C, om.D, om.y0[:, None]]).ravel()])
-                hit = evaluations[(s, vv)] = (flat, (Phi, Gam), om, sla.eigvals(om.A))
+                hit = evaluations[(s, vv, cc)] = (flat, (Phi, Gam), om, sla.eigvals(om.A))
             return hit
 
         for _ in range(MAX_SHRINK):
-            lo, hi = box_bounds(s0, v, ws, wv, s0 - last[0], v - last[1], self._origin)
+            lo, hi = box_bounds(s0, v, ws, wv, s0 - last[0], v - last[1], self._origin,
+                                c, wc * c if moved else 0.0, c - last[2])
             try:
                 lb = LinearBox(self.model, h, lo, hi, evaluate)
             except BoxFailed as exc:
                 if exc.direction == 0:
                     ws *= 0.5
-                else:
+                elif exc.direction == 1:
                     wv *= 0.5
+                else:
+                    wc *= 0.5
                 continue
-            self._widths[h] = (ws, wv)
+            self._widths[h] = (ws, wv, wc)
+            if lb.box.degree[2] > 1:
+                self._scale_nodes[h] = lb.box.size
             boxes = self._boxes[h]
             boxes.insert(0, lb)
             del boxes[CACHE_SIZE:]
@@ -171,19 +212,22 @@ class Discretiser:
 
 
 def box_bounds(s0: float, v: float, ws: float, wv: float, ds: float = 0.0, dv: float = 0.0,
-               origin=None):
-    """Box of half-widths (ws, wv) containing (s0, v), shifted by 0.8 half-widths in the
-    direction (ds, dv) the operating point last moved (a ramp stays inside longer), inside
-    the valid operating range and on one side of s0 = 0 (the adhesion law has a kink).
+               origin=None, c: float = 1.0, wc: float = 0.0, dc: float = 0.0):
+    """Box of half-widths (ws, wv, wc) containing (s0, v, c) (c: adhesion_scale [1]),
+    shifted by 0.8 half-widths in the direction (ds, dv, dc) the point last moved (a ramp
+    stays inside longer), inside the valid operating range (0 < c ≤ 1.5: c within half its
+    value below) and on one side of s0 = 0 (the adhesion law has a kink).  ``wc = 0``: the
+    box holds c fixed.
 
-    ``origin``: the first operating point of the run.  A coordinate still at its value
+    ``origin``: the first operating point (s0, v) of the run.  A coordinate still at its value
     there (a speed sweep at constant s0, a slip sweep at constant v) gets zero width: the box
-    is one-dimensional, one node instead of 5–17 in that direction (a new box is built
-    once that coordinate moves); along v alone it is :data:`SPEED_ONLY_WIDENING` times
+    is one-dimensional in (s0, v), one node instead of 5–17 in that direction (a new box is
+    built once that coordinate moves); along v alone it is :data:`SPEED_ONLY_WIDENING` times
     wider."""
     if origin is not None and (s0 == origin[0]) != (v == origin[1]):
         d = 0 if s0 == origin[0] else 1
-        lo, hi = box_bounds(s0, v, ws, wv * (SPEED_ONLY_WIDENING if d == 0 else 1.0), ds, dv)
+        lo, hi = box_bounds(s0, v, ws, wv * (SPEED_ONLY_WIDENING if d == 0 else 1.0), ds, dv,
+                            None, c, wc, dc)
         lo[d] = hi[d] = (s0, v)[d]
         return lo, hi
     cs = s0 + math.copysign(0.8 * ws, ds) if ds else s0
@@ -192,4 +236,9 @@ def box_bounds(s0: float, v: float, ws: float, wv: float, ds: float = 0.0, dv: f
         s_lo, s_hi = max(cs - ws, 0.0), min(cs + ws, 1.0 - 1e-9)
     else:
         s_lo, s_hi = max(cs - ws, -1.0 + 1e-9), min(cs + ws, 0.0)
-    return np.array([s_lo, max(cv - wv, MIN_SPEED)]), np.array([s_hi, cv + wv])
+    c_lo = c_hi = c
+    if wc > 0.0:
+        cc = c + math.copysign(0.8 * wc, dc) if dc else c
+        c_lo, c_hi = max(cc - wc, 0.5 * c), min(cc + wc, MAX_ADHESION_SCALE)
+    return (np.array([s_lo, max(cv - wv, MIN_SPEED), c_lo]),
+            np.array([s_hi, cv + wv, c_hi]))

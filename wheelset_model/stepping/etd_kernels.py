@@ -216,15 +216,16 @@ def _outputs(C0, U, V, index, basis, out, m, u, yout):
 
 
 @JIT(cache=True)
-def advance_interpolated(coef, support, lengths, kept, geo, ns, nv, scratch, Gt, O, x, u, nsub,
-                         hs, t, law, loads, out, nmin, rate, C0, U, V, index, lgeo, lns, lnv,
-                         basis, yout, s0, v, pcoef):
-    """:func:`advance_step` with the substep map interpolated at (s0, v) first — formed into
+def advance_interpolated(coef, support, lengths, kept, geo, ns, nv, nc, scratch, Gt, O, x, u,
+                         nsub, hs, t, law, loads, out, nmin, rate, C0, U, V, index, lgeo, lns,
+                         lnv, lnc, basis, yout, s0, v, c, pcoef):
+    """:func:`advance_step` with the substep map interpolated at (s0, v, c) first — formed into
     ``Gt`` from the kept coefficients ``coef``/``kept`` of a box of geometry ``geo`` and
-    ``ns``×``nv`` nodes (``scratch``: its basis), restricted to the entries ``support`` that
-    vary over the box (``lengths``: :func:`~wheelset_model.stepping.kernels.form_on_support`;
+    ``ns``×``nv``×``nc`` nodes (``scratch``: its basis), restricted to the entries ``support``
+    that vary over the box (``lengths``: :func:`~wheelset_model.stepping.kernels.form_on_support`;
     ``Gt`` holds the mean coefficient elsewhere) — and the basis of the output map's box
-    (``lgeo``, ``lns``×``lnv``) computed into ``basis``: the whole interpolated step in one
+    (``lgeo``, ``lns``×``lnv``×``lnc``) computed into ``basis`` (c: the rail condition
+    adhesion_scale [1]): the whole interpolated step in one
     call, and with it the largest interpolated pole real part max_j (basis·pcoef)_j into
     ``out[m + 2]`` (NaN when not computed).  The map is formed only when the substep count
     is right (status 3 otherwise)."""
@@ -232,12 +233,12 @@ def advance_interpolated(coef, support, lengths, kept, geo, ns, nv, scratch, Gt,
         need = substep_count(O, x, law, nmin, rate)
         if need != nsub:
             return 3, float(need), 0.0, t
-    box_basis(geo, ns, nv, s0, v, scratch)
+    box_basis(geo, ns, nv, nc, s0, v, c, scratch)
     form_on_support(coef, support, lengths, kept, scratch, Gt)
     m = x.shape[0]
     out[m + 2] = np.nan
     if lns > 0:
-        box_basis(lgeo, lns, lnv, s0, v, basis)
+        box_basis(lgeo, lns, lnv, lnc, s0, v, c, basis)
         if pcoef.shape[1] > 0:
             best = -np.inf
             for j in range(pcoef.shape[1]):

@@ -22,14 +22,14 @@ def warm_up() -> None:
     law = np.array([0.01, 11.0, 1.0e5, 0.3, 0.005, 0.4, 0.1, 0.1, 1.0])
     Gt, O = np.zeros((m + 6 + p, m + q)), np.zeros((q, m))
     C0, U, V = np.zeros((2, m + p + 1)), np.zeros((2, 1)), np.zeros((1, m + p + 1))
-    index, basis, geo = np.zeros(1, np.int64), np.zeros(9), np.zeros(4)
+    index, basis, geo = np.zeros(1, np.int64), np.zeros(9), np.zeros(6)
     x, u, out, yout = np.zeros(m), np.zeros(p), np.zeros(m + 3), np.zeros(2)
     dense_step(np.zeros((m, m)), np.zeros((m, p)), x, u, np.zeros(m))
     dense_output(np.zeros((2, m)), np.zeros((2, p)), np.zeros(2), x, u, yout)
     low_rank_step(np.zeros((m, 2)), np.zeros((2, m + p)), np.zeros((2, 1)),
                   np.zeros((1, m + p + 1)), np.zeros(3, np.int64), 2, basis, x, u,
                   np.zeros(m), yout)
-    box_basis(geo, 3, 3, 0.0, 0.0, basis)  # numpy and Python floats: one signature
+    box_basis(geo, 3, 3, 1, 0.0, 0.0, 1.0, basis)  # numpy and Python floats: one signature
     form_on_support(np.zeros((1, 2)), np.zeros(2, np.int64), np.full(1, 2, np.int64),
                     np.zeros(1, np.int64), basis, np.zeros((1, 2)))
     low_rank_apply(C0, U, V, index, basis, np.zeros(m + p + 1), yout)
@@ -38,9 +38,9 @@ def warm_up() -> None:
     substep_count(O, x, law, 1, 1.0)
     advance_step(Gt, O, x, u, 1, 1e-4, 0.0, law, True, out, 1, 0.0, C0, U, V, index, basis, yout)
     advance_interpolated(np.zeros((1, Gt.size)), np.arange(Gt.size, dtype=np.int64),
-                         np.full(1, Gt.size, np.int64), np.zeros(1, np.int64), geo, 3, 3,
+                         np.full(1, Gt.size, np.int64), np.zeros(1, np.int64), geo, 3, 3, 1,
                          np.zeros(9), Gt, O, x, u, 1, 1e-4, 0.0, law, True, out, 1, 0.0, C0, U,
-                         V, index, geo, 3, 3, basis, yout, 0.0, 0.0, np.zeros((9, 1)))
+                         V, index, geo, 3, 3, 1, basis, yout, 0.0, 0.0, 1.0, np.zeros((9, 1)))
     adhesion_slope(0.0, 0.005, 0.4, 0.1, 0.1)
 
 

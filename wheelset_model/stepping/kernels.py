@@ -17,15 +17,24 @@ REDUCTION = {"reassoc", "contract"}
 
 
 @JIT(cache=True)
-def tensor_basis(xs, xv, ns, nv, out):
-    """T_i(x̂s)·T_j(x̂v) [1] for i < ns, j < nv into ``out`` (flattened, i outer), by the
-    three-term recurrence T_{k+1} = 2x T_k − T_{k−1} (x̂ ∈ [−1, 1])."""
-    tv = np.empty(nv)
-    tv[0] = 1.0
-    if nv > 1:
-        tv[1] = xv
-    for j in range(2, nv):
-        tv[j] = 2.0 * xv * tv[j - 1] - tv[j - 2]
+def _chebyshev_row(x, n, out):
+    """T_k(x) [1] for k < n into ``out`` by the three-term recurrence
+    T_{k+1} = 2x T_k − T_{k−1} (x ∈ [−1, 1])."""
+    out[0] = 1.0
+    if n > 1:
+        out[1] = x
+    for k in range(2, n):
+        out[k] = 2.0 * x * out[k - 1] - out[k - 2]
+
+
+@JIT(cache=True)
+def tensor_basis(xs, xv, xc, ns, nv, nc, out):
+    """T_i(x̂s)·T_j(x̂v)·T_k(x̂c) [1] for i < ns, j < nv, k < nc into ``out`` (flattened, i
+    outer, k inner), by the three-term recurrence T_{k+1} = 2x T_k − T_{k−1} (x̂ ∈ [−1, 1]).
+    With nc = 1 (a third coordinate held fixed) the entries are T_i·T_j, bit for bit."""
+    tv, tc = np.empty(nv), np.empty(nc)
+    _chebyshev_row(xv, nv, tv)
+    _chebyshev_row(xc, nc, tc)
     ti, tprev = 1.0, 0.0
     for i in range(ns):
         if i == 1:
@@ -33,16 +42,20 @@ def tensor_basis(xs, xv, ns, nv, out):
         elif i > 1:
             ti, tprev = 2.0 * xs * ti - tprev, ti
         for j in range(nv):
-            out[i * nv + j] = ti * tv[j]
+            tij = ti * tv[j]
+            for k in range(nc):
+                out[(i * nv + j) * nc + k] = tij * tc[k]
 
 
 @JIT(cache=True)
-def box_basis(geo, ns, nv, s, v, out):
-    """:func:`tensor_basis` at the point (s, v) of a box of geometry ``geo`` = (centre s,
-    centre v, 2/width s, 2/width v) (coordinates clamped to [−1, 1])."""
-    xs = min(max((s - geo[0]) * geo[2], -1.0), 1.0)
-    xv = min(max((v - geo[1]) * geo[3], -1.0), 1.0)
-    tensor_basis(xs, xv, ns, nv, out)
+def box_basis(geo, ns, nv, nc, s, v, c, out):
+    """:func:`tensor_basis` at the point (s, v, c) of a box of geometry ``geo`` = (centre s,
+    centre v, centre c, 2/width s, 2/width v, 2/width c) (coordinates clamped to [−1, 1];
+    a width of zero has 0 in place of 2/width)."""
+    xs = min(max((s - geo[0]) * geo[3], -1.0), 1.0)
+    xv = min(max((v - geo[1]) * geo[4], -1.0), 1.0)
+    xc = min(max((c - geo[2]) * geo[5], -1.0), 1.0)
+    tensor_basis(xs, xv, xc, ns, nv, nc, out)
 
 
 @JIT(cache=True)

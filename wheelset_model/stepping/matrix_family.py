@@ -1,7 +1,8 @@
 """A matrix-valued function of the operating point with the ``discretisation`` choice of
 :mod:`wheelset_model.stepping.discretisation`: exact at every point, or interpolated over boxes of
 operating points with the same error control (used for the substep maps of the nonlinear
-contact's exponential integrator)."""
+contact's exponential integrator, which do not depend on the rail condition: the boxes hold
+adhesion_scale fixed)."""
 
 from __future__ import annotations
 
@@ -82,7 +83,9 @@ class MatrixFamily:
             lo, hi = box_bounds(s0, v, ws, wv, s0 - last[0], v - last[1],
                                 next(iter(self._points)))
             try:
-                box = build_box(lambda s, vv: self.evaluate(s, vv).ravel(), lo, hi, [group])
+                # the maps do not depend on the rail condition: c held at 1 (one node)
+                box = build_box(lambda s, vv, _c: self.evaluate(s, vv).ravel(), lo, hi,
+                                [group])
             except BoxFailed as exc:
                 ws, wv = (0.5 * ws, wv) if exc.direction == 0 else (ws, 0.5 * wv)
                 continue

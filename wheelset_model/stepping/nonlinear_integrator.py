@@ -11,10 +11,10 @@ import math
 from collections import OrderedDict
 
 import numpy as np
-import scipy.linalg as sla
 
 from wheelset_model.stepping import etd_kernels as kernels
 from wheelset_model.stepping.discretisation import check_discretisation, column_weights, energy_weights
+from wheelset_model.stepping.etd_maps import law_vector, phi_functions, stacked_maps
 from wheelset_model.stepping.matrix_family import MatrixFamily
 from wheelset_model.stepping.step_maps import BoxStep
 from wheelset_model.errors import WheelsetError
@@ -24,48 +24,11 @@ from wheelset_model.rail.terms import MIN_SPEED, OperatingPoint
 from wheelset_model.units import KMH_PER_MS
 
 
-def phi_functions(A: np.ndarray, B: np.ndarray, h: float):
-    """``(e^{hA}, h φ1(hA) B, h φ2(hA) B)`` from one exponential of
-    ``[[hA, hB, 0], [0, 0, I], [0, 0, 0]]`` (A may be singular)."""
-    n, q = B.shape
-    Z = np.zeros((n + 2 * q, n + 2 * q))
-    Z[:n, :n] = A * h
-    Z[:n, n:n + q] = B * h
-    Z[n:n + q, n + q:] = np.eye(q)
-    E = sla.expm(Z)
-    return E[:n, :n], E[:n, n:n + q], E[:n, n + q:]
-
-
-def stacked_maps(nom: NonlinearOperatingModel, h: float) -> np.ndarray:
-    """The maps of one substep h [s] of the ETD2RK recursion, stacked in one matrix (the
-    form the fast discretisation interpolates) and stored transposed, the layout of
-    :func:`~wheelset_model.stepping.kernels.advance_step`:
-
-        Gᵀ with G = [[E, E·P2c, P1c, P1u, P2c], [O·(same)]]      E = e^{hA0},
-                                    P1 = hφ1(hA0)[B B_c],  P2c = hφ2(hA0) B_c
-
-    O are the q rows the contact force reads from the state (the creeps C_c; with the
-    normal-load coupling also the load deviations C_n).  ``G[:, :n+4+p]`` maps
-    z = [a; Δg; f; u] to the next predictor and its observations; the last two columns
-    correct the predictor and its observations for the corrector's force difference."""
-    p = nom.B.shape[1]
-    E, P1, P2 = phi_functions(nom.A0, np.hstack([nom.B, nom.Bc]), h)
-    P2c = P2[:, p:]
-    top = np.hstack([E, E @ P2c, P1[:, p:], P1[:, :p], P2c])
-    return np.ascontiguousarray(np.vstack([top, nom.observations @ top]).T)
-
-
-def law_vector(nom: NonlinearOperatingModel) -> np.ndarray:
-    """The constants of the wheel-force law at an operating point, as the compiled kernel
-    takes them: (s0 [1], v [m/s], N0 [N], μ0 [1], ρ, a, c, b·v [v in km/h], active)."""
-    law = nom.law
-    return np.array([nom.slip, nom.speed, nom.normal_load, nom.mu0, law.rho, law.a, law.c,
-                     law.b * (nom.speed * KMH_PER_MS), 1.0 if nom.active else 0.0])
-
+__all__ = ["NonlinearIntegrator", "law_vector", "phi_functions", "stacked_maps"]
 
 #: no output map (:meth:`NonlinearIntegrator.advance`)
 _NO_OUTPUT = (np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, 0)), np.zeros(0, np.int64),
-              np.zeros(4), 0, 0, np.zeros(0), np.zeros((0, 0)))
+              np.zeros(6), 0, 0, 0, np.zeros(0), np.zeros((0, 0)))
 
 
 def _box_arguments(box, scratch, Gt, O) -> tuple:
@@ -73,7 +36,7 @@ def _box_arguments(box, scratch, Gt, O) -> tuple:
     advance_interpolated` for a substep-map box (its buffers ``Gt``, ``scratch`` and the
     observation rows ``O``)."""
     return (box.support_coef, box.support, box.support_lengths, box.kept_flat, box.geometry,
-            box.degree[0], box.degree[1], scratch, Gt, O)
+            *box.degree, scratch, Gt, O)
 
 
 def _runaway(sl: float, sr: float, t: float):
@@ -108,6 +71,8 @@ class NonlinearIntegrator:
         self.model, self.max_substep, self.speed_hold = model, float(max_substep), speed_hold
         self.discretisation = check_discretisation(discretisation)
         self._ops: OrderedDict = OrderedDict()
+        self._models: OrderedDict = OrderedDict()  # adhesion_scale -> the model on that rail
+        self._light_scale = None  # the adhesion_scale of the private model (_move_light)
         self._families: dict = {}
         self._light = self._light_law = self._reference = self._norm = self._forces = None
         self._obs = None
@@ -127,43 +92,50 @@ class NonlinearIntegrator:
             cache.move_to_end(key)
         return hit
 
-    def operating(self, s0, v, A=0.0) -> NonlinearOperatingModel:
-        return self._cached(self._ops, (s0, v, A),
-                            lambda: self.model.at(s0, v, A, self.speed_hold), self.cache_size)
+    def operating(self, s0, v, A=0.0, c=1.0) -> NonlinearOperatingModel:
+        """The split model at (s0 [1], v [m/s], A [1]) on the rail condition adhesion_scale
+        ``c`` [1], cached."""
+        return self._cached(self._ops, (s0, v, A, c), lambda: self._cached(
+            self._models, c, lambda: self.model.with_adhesion_scale(c), self.cache_size).at(
+                s0, v, A, self.speed_hold), self.cache_size)
 
-    def _step_model(self, s0, v, A):
+    def _step_model(self, s0, v, A, c=1.0):
         """The operating model a step needs.  ``fast``, elastic shaft, once a first point
-        is known: that point's model with s0, v and μ0 replaced (the step's matrices come
-        from the interpolated maps; B, B_c, C_c do not depend on the operating point, which
-        is checked once against the exact model, else the integrator stays exact)."""
+        is known: that point's model with s0, v, the law (adhesion_scale c) and μ0 replaced
+        (the step's matrices come from the interpolated maps; B, B_c, C_c do not depend on
+        the operating point, which is checked once against the exact model, else the
+        integrator stays exact; nor on the rail condition: the split holds no term of μ)."""
         ref = self._reference
         if self.discretisation == "exact" or A != 0.0 or ref is None:
-            nom = self.operating(s0, v, A)
+            nom = self.operating(s0, v, A, c)
             if ref is None and A == 0.0:
                 self._reference = nom
             return nom
         light = self._light
-        if light is None or light.slip != s0 or light.speed != v:
-            if light is None and not self._constant_parts(ref, self.operating(s0, v, 0.0)):
+        if light is None or light.slip != s0 or light.speed != v or self._light_scale != c:
+            if light is None and not self._constant_parts(ref, self.operating(s0, v, 0.0, c)):
                 self.discretisation = "exact"
-                return self.operating(s0, v, A)
+                return self.operating(s0, v, A, c)
             if not (abs(s0) < 1.0 and MIN_SPEED <= v < math.inf):  # NaN too
                 OperatingPoint(s0, v).check()  # raises, naming the field and the range
-            if light is None:  # a shallow copy of the reference with s0, v, μ0 replaced
+            if light is None:  # a shallow copy of the reference, moved to (s0, v, c) below
                 light = object.__new__(NonlinearOperatingModel)
-                light.__dict__.update(ref.__dict__, slip=float(s0), speed=float(v),
-                                      mu0=_mu(s0, v, ref.law), b11=math.nan)
+                light.__dict__.update(ref.__dict__, b11=math.nan)
                 self._light, self._light_law = light, law_vector(light)
-            else:  # this runs at every step while v moves
-                self._move_light(s0, v)
+            self._move_light(s0, v, c)  # this runs at every step while v moves
         return light
 
-    def _move_light(self, s0, v) -> float:
-        """Put the private copy of the reference model and its law vector at (s0, v) (in
-        place: this runs at every step while v moves); returns μ0."""
-        law, ref = self._light_law, self._reference.law
-        mu0 = _mu(s0, v, ref)
+    def _move_light(self, s0, v, c) -> float:
+        """Put the private copy of the reference model and its law vector at (s0, v) on the
+        rail condition c (in place: this runs at every step while v moves); returns μ0."""
+        law = self._light_law
         d = self._light.__dict__
+        if c != self._light_scale:  # the law's a and c times adhesion_scale
+            d["law"] = self.model.linear.params.adhesion.scaled(c)
+            law[5], law[6] = d["law"].a, d["law"].c
+            self._light_scale = c
+        ref = d["law"]
+        mu0 = _mu(s0, v, ref)
         d["slip"], d["speed"], d["mu0"] = float(s0), float(v), mu0
         law[0], law[1], law[3] = s0, v, mu0
         law[7] = ref.b * (v * KMH_PER_MS)
@@ -239,9 +211,10 @@ class NonlinearIntegrator:
                                          self._rate(nom, h)))
 
     def advance(self, x: np.ndarray, u: np.ndarray, s0, v, A, h: float,
-                t: float = 0.0, record=None, outputs=None) -> np.ndarray:
-        """State after a step h [s] with the inputs u held; ``record(t, x)`` is called after
-        every substep when given.  ``outputs``: a discretised linear model
+                t: float = 0.0, record=None, outputs=None, c: float = 1.0) -> np.ndarray:
+        """State after a step h [s] with the inputs u held, on the rail condition
+        adhesion_scale ``c`` [1]; ``record(t, x)`` is called after every substep when
+        given.  ``outputs``: a discretised linear model
         (:class:`~wheelset_model.stepping.discretisation.ExactStep` or ``BoxStep``) whose
         output map y = C x + D u + y0 is applied to the new state (then in
         :attr:`last_output`).
@@ -253,16 +226,16 @@ class NonlinearIntegrator:
             is no longer finite; nothing is returned then (the caller keeps its state).
         """
         if record is None and self._hot is not None:  # the per-step path of a moving point
-            done = self._advance_hot(x, u, s0, v, A, h, t, outputs)
+            done = self._advance_hot(x, u, s0, v, A, h, t, outputs, c)
             if done is not None:
                 return done
-        nom = self._step_model(s0, v, A)
+        nom = self._step_model(s0, v, A, c)
         O, law = self._observations(nom), self._law(nom)
         m, loads = x.shape[0], O.shape[0] > 2
         x, u = np.ascontiguousarray(x, float), np.ascontiguousarray(u, float)
         nmin, rate = self._min_substeps(h), self._rate(nom, h)
-        C0, U, V, index, geo, ns, nv, basis, pcoef = (_NO_OUTPUT if outputs is None
-                                                      else outputs.output_parts())
+        C0, U, V, index, geo, ns, nv, nc, basis, pcoef = (_NO_OUTPUT if outputs is None
+                                                          else outputs.output_parts())
         out, yout = np.empty(m + 3), np.empty(C0.shape[0])
         out[m + 2] = math.nan
         if record is None:  # one call; the substep count of the last step is tried first
@@ -274,11 +247,11 @@ class NonlinearIntegrator:
                     box, Gt, scratch = hit
                     status, sl, sr, tf = kernels.advance_interpolated(
                         *_box_arguments(box, scratch, Gt, O), x, u, n, h / n, t, law, loads,
-                        out, nmin, rate, C0, U, V, index, geo, ns, nv, basis, yout, s0, v,
-                        pcoef)
+                        out, nmin, rate, C0, U, V, index, geo, ns, nv, nc, basis, yout, s0, v,
+                        c, pcoef)
                 else:
                     if ns:
-                        kernels.box_basis(geo, ns, nv, s0, v, basis)
+                        kernels.box_basis(geo, ns, nv, nc, s0, v, c, basis)
                     status, sl, sr, tf = kernels.advance_step(
                         fam(s0, v), O, x, u, n, h / n, t, law, loads, out, nmin, rate, C0, U,
                         V, index, basis, yout)
@@ -292,7 +265,7 @@ class NonlinearIntegrator:
                                nmin, nom)
         else:  # substep by substep (the same arithmetic), the state recorded after each
             if ns:
-                kernels.box_basis(geo, ns, nv, s0, v, basis)
+                kernels.box_basis(geo, ns, nv, nc, s0, v, c, basis)
             n = int(kernels.substep_count(O, x, law, nmin, rate))
             Gt, no = self._family(A, h / n, O.shape[0])(s0, v), np.empty(0)
             for k in range(n):
@@ -304,7 +277,7 @@ class NonlinearIntegrator:
                 record(t + (k + 1) * h / n, x)
         if ns:
             outputs.set_basis(basis, float(out[m + 2]))
-        return self._finish(out, m, yout, (s0, v, A), nom.normal_load * nom.mu0)
+        return self._finish(out, m, yout, (s0, v, A, c), nom.normal_load * nom.mu0)
 
     def _finish(self, out, m, yout, point, base) -> np.ndarray:
         """The new state from the kernel's ``out``; outputs and the wheel forces at the new
@@ -314,7 +287,7 @@ class NonlinearIntegrator:
         self._forces = (x, point, base, float(out[m]), float(out[m + 1]))
         return x
 
-    def _advance_hot(self, x, u, s0, v, A, h, t, outputs):
+    def _advance_hot(self, x, u, s0, v, A, h, t, outputs, c):
         """:meth:`advance` (no recording) with the arguments of the kernel kept from the last
         step when this one uses the same output box, substep map box, step and substep count
         (the case of every step while the operating point moves inside the boxes): the same
@@ -334,28 +307,27 @@ class NonlinearIntegrator:
                 and MIN_SPEED <= v < math.inf and box.contains(s0, v)
                 and fam._boxes[0][0] is box and (s0, v) not in fam._points):
             return None
-        mu0 = self._move_light(s0, v)
+        mu0 = self._move_light(s0, v, c)
         rate = rate_h / (v * MAX_CONTACT_RATE_STEP) if rate_h else 0.0
         fam._last = (s0, v)
         basis, yout = np.empty(nbasis), np.empty(ny)
         out[m + 2] = math.nan
         status, sl, sr, tf = kernels.advance_interpolated(
             *before, x, u, n, hs, t, law, loads, out, nmin, rate, *after, basis, yout, s0, v,
-            lb.pole_coef)
+            c, lb.pole_coef)
         if status == 3:  # another substep count: the general path finds its map
             return None
         self._check(status, sl, sr, tf, t + h)
         outputs.set_basis(basis, float(out[m + 2]))
-        return self._finish(out, m, yout, (s0, v, A), self._light.normal_load * mu0)
+        return self._finish(out, m, yout, (s0, v, A, c), self._light.normal_load * mu0)
 
     def _keep_hot(self, lb, h, fam, box, Gt, scratch, n, O, law, loads, m, nmin, nom):
         """Keep the kernel's arguments of this step for :meth:`_advance_hot`."""
-        ns, nv = lb.box.degree
         before = _box_arguments(box, scratch, Gt, O)
-        after = (lb._O0, lb._OU, lb._OV, lb._O_index, lb.box.geometry, ns, nv)
+        after = (lb._O0, lb._OU, lb._OV, lb._O_index, lb.box.geometry, *lb.box.degree)
         rate_h = h * nom.normal_load * self._coupling(nom) if nom.active else 0.0
         self._hot = (lb, h, fam, box, n, h / n, law, loads, m, nmin, rate_h, np.empty(m + 3),
-                     ns * nv, lb._O0.shape[0], before, after)
+                     lb.box.size, lb._O0.shape[0], before, after)
 
     @staticmethod
     def _check(status, sl, sr, tf, t_end):
@@ -373,17 +345,17 @@ class NonlinearIntegrator:
             self._obs = (key, np.ascontiguousarray(nom.observations, float), nom)
         return self._obs[1]
 
-    def adhesion_forces(self, x, s0, v, A=0.0) -> np.ndarray:
+    def adhesion_forces(self, x, s0, v, A=0.0, c=1.0) -> np.ndarray:
         """Wheel forces μ(s_i, v)·N_i [N] (the nonlinear eq 23; N_i the actual normal load
-        in ``full``, N0 in ``paper``)."""
-        return np.array(self.wheel_forces(x, s0, v, A))
+        in ``full``, N0 in ``paper``; μ times the adhesion_scale ``c`` [1])."""
+        return np.array(self.wheel_forces(x, s0, v, A, c))
 
-    def wheel_forces(self, x, s0, v, A=0.0) -> tuple:
+    def wheel_forces(self, x, s0, v, A=0.0, c=1.0) -> tuple:
         """:meth:`adhesion_forces` as two floats (left, right) [N]."""
         last = self._forces
-        if last is not None and last[0] is x and last[1] == (s0, v, A):  # computed by advance
+        if last is not None and last[0] is x and last[1] == (s0, v, A, c):  # made by advance
             return last[2] + last[3], last[2] + last[4]
-        nom = self._step_model(s0, v, A)
+        nom = self._step_model(s0, v, A, c)
         O, f = self._observations(nom), np.empty(4)
         if not kernels.state_forces(O, np.ascontiguousarray(x, float), self._law(nom),
                                     O.shape[0] > 2, f):

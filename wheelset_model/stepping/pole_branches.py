@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from wheelset_model.stepping.chebyshev import tail_norm, chebyshev_coefficients
+from wheelset_model.stepping.chebyshev import DIMENSIONS, grid_coefficients, tail_norm
 
 
 class PoleBranches:
@@ -20,8 +20,8 @@ class PoleBranches:
     """
 
     def __init__(self, box, eigs, tol: float):
-        ns, nv = box.degree
-        self.ns, self.nv, self.ok = ns, nv, False
+        shape = box.degree
+        self.ok = False
         scales = [float(np.abs(lam).max()) for lam in eigs]
         eigs, self.zero = _without_structural_zero(eigs, scales)
         half = [np.sort_complex(lam[lam.imag >= 0]) for lam in eigs]
@@ -29,26 +29,25 @@ class PoleBranches:
         self.thr_hi = 1e-10 * max(2.0 * max(scales), 1.0)
         if len({len(h) for h in half}) != 1:
             return
-        grid = np.empty((ns, nv, len(half[0])), complex)
-        for k, lam in enumerate(half):
-            grid[k // nv, k % nv] = lam
+        grid = np.array(half).reshape(shape + (len(half[0]),))  # nodes in the box's order
         matched = _match_grid(grid)
         if matched is None:
             return
         re = matched.real
-        node_max = re.max(axis=2, keepdims=True)
-        spread = np.zeros(re.shape[2])
-        for ax in (0, 1):
+        grid_axes = tuple(range(DIMENSIONS))
+        node_max = re.max(axis=DIMENSIONS, keepdims=True)
+        spread = np.zeros(re.shape[DIMENSIONS])
+        for ax in grid_axes:
             if re.shape[ax] > 1:
-                spread = np.maximum(spread, np.abs(np.diff(re, axis=ax)).max(axis=(0, 1)))
+                spread = np.maximum(spread, np.abs(np.diff(re, axis=ax)).max(axis=grid_axes))
         margin = np.maximum(1.0, 0.05 * np.abs(node_max))
-        cand = np.nonzero(((re + spread) >= node_max - margin).any(axis=(0, 1)))[0]
-        C = chebyshev_coefficients(chebyshev_coefficients(re[:, :, cand], 0), 1)
-        tail = max(tail_norm(C, 0), tail_norm(C, 1))
+        cand = np.nonzero(((re + spread) >= node_max - margin).any(axis=grid_axes))[0]
+        C = grid_coefficients(re[..., cand])
+        tail = max(tail_norm(C, ax) for ax in grid_axes)
         self.estimate = float(tail)
         if tail > tol:
             return
-        self.coef = C.reshape(ns * nv, len(cand))
+        self.coef = C.reshape(box.size, len(cand))
         self.ok = True
 
 
@@ -66,26 +65,33 @@ def _without_structural_zero(eigs, scales):
     return out, True
 
 
+def _towards(index, centre):
+    """The grid neighbour of ``index`` one step nearer ``centre``: along the first coordinate
+    that differs from the centre's."""
+    for d, (i, c) in enumerate(zip(index, centre)):
+        if i != c:
+            return index[:d] + (i + (1 if i < c else -1),) + index[d + 1:]
+    return index
+
+
 def _match_grid(grid):
     """Order the eigenvalues of every node like those of its neighbour towards the centre
     (nearest assignment); None when an assignment is not clear-cut."""
     from scipy.optimize import linear_sum_assignment
 
-    ns, nv, _ = grid.shape
+    shape = grid.shape[:DIMENSIONS]
     out = grid.copy()
-    cs, cv = ns // 2, nv // 2
-    order = sorted(((i, j) for i in range(ns) for j in range(nv)),
-                   key=lambda ij: abs(ij[0] - cs) + abs(ij[1] - cv))
-    for i, j in order[1:]:
-        ri = i + (1 if i < cs else -1 if i > cs else 0)
-        rj = j if ri != i else j + (1 if j < cv else -1)
-        ref = out[ri, rj]
-        cost = np.abs(ref[:, None] - grid[i, j][None, :])
+    centre = tuple(n // 2 for n in shape)
+    order = sorted(np.ndindex(*shape),
+                   key=lambda ijk: sum(abs(i - c) for i, c in zip(ijk, centre)))
+    for index in order[1:]:
+        ref = out[_towards(index, centre)]
+        cost = np.abs(ref[:, None] - grid[index][None, :])
         rows, cols = linear_sum_assignment(cost)
         d = cost[rows, cols]
         # the assigned eigenvalue must be clearly the nearest one
         second = np.sort(cost, axis=1)[:, 1] if cost.shape[1] > 1 else np.inf
         if np.any(d > 0.5 * second + 1e-9 * np.abs(ref)):
             return None
-        out[i, j, rows] = grid[i, j, cols]
+        out[index + (rows,)] = grid[index][cols]
     return out

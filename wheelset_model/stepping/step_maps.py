@@ -17,7 +17,7 @@ from wheelset_model.stepping.tolerances import TOL_OUTPUT, TOL_POLE, TOL_STEP, Z
 
 
 #: geometry of no box, and no pole branches (:meth:`BoxStep.output_parts`)
-NO_GEOMETRY, NO_POLES = np.zeros(4), np.zeros((0, 0))
+NO_GEOMETRY, NO_POLES = np.zeros(6), np.zeros((0, 0))
 
 
 def output_matrices(om):
@@ -77,7 +77,7 @@ class LinearBox:
 
     def __init__(self, model, h: float, lo, hi, evaluate):
         self.model, self.h = model, h
-        centre = evaluate(0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]))
+        centre = evaluate(*(0.5 * (np.asarray(lo, float) + np.asarray(hi, float))).tolist())
         om = centre[2]
         n, p = om.B.shape
         q = om.C.shape[0]
@@ -95,7 +95,7 @@ class LinearBox:
             row = slice(ns + i * (n + p + 1), ns + (i + 1) * (n + p + 1))
             scale = np.linalg.norm(Wo * O[i])
             groups.append(Group(f"output {i}", row, Wo, max(TOL_OUTPUT * scale, 1e-300)))
-        self.box = box = build_box(lambda s, v: evaluate(s, v)[0], lo, hi, groups)
+        self.box = box = build_box(lambda s, v, c: evaluate(s, v, c)[0], lo, hi, groups)
         K = len(box.kept)
         self._S = _compress(box.coef[:, :ns].reshape(K, n, n + p), w, col, 0.5 * tol_s)
         box.estimate["step"] += self._S[4]
@@ -166,19 +166,20 @@ def _compress(coefs, row_w, col_w, budget):
 
 
 class BoxStep:
-    """The discretised model at one point of a :class:`LinearBox`."""
+    """The discretised model at one point (s0 [1], v [m/s], adhesion_scale c [1]) of a
+    :class:`LinearBox`."""
 
-    __slots__ = ("lb", "s0", "v", "_basis", "_pole", "_pmax")
+    __slots__ = ("lb", "s0", "v", "c", "_basis", "_pole", "_pmax")
 
-    def __init__(self, lb: LinearBox, s0: float, v: float):
-        self.lb, self.s0, self.v = lb, s0, v
+    def __init__(self, lb: LinearBox, s0: float, v: float, c: float = 1.0):
+        self.lb, self.s0, self.v, self.c = lb, s0, v, c
         self._basis = self._pole = self._pmax = None
 
     @property
     def basis(self) -> np.ndarray:
-        """The box's Chebyshev basis at (s0, v) (computed when first needed)."""
+        """The box's Chebyshev basis at (s0, v, c) (computed when first needed)."""
         if self._basis is None:
-            self._basis = self.lb.box.basis(self.s0, self.v)
+            self._basis = self.lb.box.basis(self.s0, self.v, self.c)
         return self._basis
 
     def set_basis(self, basis: np.ndarray, pole_max: float = math.nan) -> None:
@@ -198,17 +199,16 @@ class BoxStep:
     def output_parts(self):
         """The interpolated output map at this point for :meth:`NonlinearIntegrator.advance
         <wheelset_model.stepping.nonlinear_integrator.NonlinearIntegrator.advance>`:
-        ``(C0, U, V, index, geometry, ns, nv, basis, pole coefficients)``
+        ``(C0, U, V, index, geometry, ns, nv, nc, basis, pole coefficients)``
         (:func:`~wheelset_model.stepping.kernels.low_rank_apply`);
         when the basis is not known yet, ``basis`` is a buffer the kernel fills (``ns > 0``),
         then handed back with :meth:`set_basis`."""
         lb = self.lb
         if self._basis is not None:
-            return (lb._O0, lb._OU, lb._OV, lb._O_index, NO_GEOMETRY, 0, 0, self._basis,
+            return (lb._O0, lb._OU, lb._OV, lb._O_index, NO_GEOMETRY, 0, 0, 0, self._basis,
                     NO_POLES)
-        ns, nv = lb.box.degree
-        return (lb._O0, lb._OU, lb._OV, lb._O_index, lb.box.geometry, ns, nv,
-                np.empty(ns * nv), lb.pole_coef)
+        return (lb._O0, lb._OU, lb._OV, lb._O_index, lb.box.geometry, *lb.box.degree,
+                np.empty(lb.box.size), lb.pole_coef)
 
     def _poles(self):
         if self._pole is None:
@@ -224,7 +224,7 @@ class BoxStep:
                 elif m - e > pb.thr_hi:
                     self._pole = (m, False)
             if self._pole is None:  # undecided (or no trusted branches): exact poles
-                om = lb.model.at(self.s0, self.v, 0.0)
+                om = lb.model.with_adhesion_scale(self.c).at(self.s0, self.v, 0.0)
                 self._pole = (om.max_real, om.stable)
         return self._pole
 

@@ -1,0 +1,60 @@
+"""The rail condition adhesion_scale on the Python paths: whole runs of the Python FMU's runtime
+(``CoSimulation``, the object its slave steps) with the scale held, jumping (a wet patch),
+falling at every step and creeping, ``fast`` side by side with ``exact`` in one process, every
+step timed from the first (set-up the inputs trigger included), every output read.  Part of
+``python benchmarks/run.py`` (``--only rail_condition``)."""
+
+from __future__ import annotations
+
+import math
+import time
+
+V40 = 40.0 / 3.6
+STEPS = 600
+
+#: adhesion_scale at step k
+SCALES = {
+    "held": lambda k: 1.0,
+    "wet patch (1 -> 0.4 at 0.2 s)": lambda k: 1.0 if k < 200 else 0.4,
+    "falling (1 -> 0.5 over 0.3 s)": lambda k: 1.0 - 0.5 * min(max(k - 100, 0), 300) / 300,
+    "creeping (-1e-5 a step)": lambda k: 1.0 - 1e-5 * k,
+}
+
+
+def _run(model, method, contact_model, scale, steps):
+    """Mean step [s] of a whole run, boxes and exact points of the outputs' discretiser."""
+    from wheelset_model.fmu.runtime import CoSimulation
+
+    t0 = time.perf_counter()
+    sim = CoSimulation(model, 0.009, V40, contact_model=contact_model, discretisation=method)
+    for k in range(steps):
+        sim.set_inputs(s0=0.009 + 5e-7 * k, v=V40 + 1e-3 * k, adhesion_scale=scale(k),
+                       torque_excitation=200.0 * math.sin(40.0 * k * 1e-3),
+                       vertical_force_left=100.0)
+        sim.step(1e-3)
+        sim.outputs().complete()
+    mean = (time.perf_counter() - t0) / steps
+    d = sim.discretiser
+    return mean, d.boxes_built, d.exact_points
+
+
+def rail_condition(quick):
+    from wheelset_model.axle.assembly import assemble
+    from wheelset_model.axle.modelfile import default_model
+    from wheelset_model.rail.linear_model import LinearWheelsetModel
+    from wheelset_model.rail.terms import rail_preset
+
+    steps = 200 if quick else STEPS
+    mats = assemble(default_model())
+    cases = [("nonlinear", p) for p in ("paper", "full")] + [("linear", "paper")]
+    for contact_model, preset in cases:
+        model = LinearWheelsetModel(mats, rail_preset(preset), modes=16)
+        print(f"{contact_model} contact, {preset} preset, {steps} steps of 1 ms "
+              "(mean step over the whole run; boxes / exact points of the outputs' map)")
+        for name, scale in SCALES.items():
+            if contact_model == "linear" and name != "creeping (-1e-5 a step)":
+                continue  # linear contact's Python boxes: the case that builds boxes over c
+            fast = _run(model, "fast", contact_model, scale, steps)
+            exact = _run(model, "exact", contact_model, scale, steps)
+            print(f"  {name:<32} fast {fast[0] * 1e3:8.3f} ms ({fast[1]:3d} / {fast[2]:3d})"
+                  f"   exact {exact[0] * 1e3:8.3f} ms   ratio {fast[0] / exact[0]:6.3f}")

@@ -1,0 +1,107 @@
+"""The rail condition adhesion_scale on the Python paths: the split of the nonlinear contact
+holds no term of μ (its maps are the same on every rail), the integrator takes the scale into
+its law at every step, and the boxes of ``fast`` interpolate over it as over s0 and v, against
+the exact discretisation with the scale moving at every step."""
+
+import numpy as np
+import pytest
+
+from wheelset_model.fmu.runtime import CoSimulation
+from wheelset_model.rail.linear_model import LinearWheelsetModel
+from wheelset_model.rail.nonlinear import NonlinearWheelsetModel
+from wheelset_model.rail.terms import rail_preset
+from wheelset_model.units import kmh_to_ms
+
+from test_discretisation import _assert_agree  # noqa: E402
+
+V40 = kmh_to_ms(40)
+
+
+@pytest.fixture(scope="module")
+def models(default_matrices):
+    return {p: LinearWheelsetModel(default_matrices, rail_preset(p), modes=16)
+            for p in ("paper", "full")}
+
+
+@pytest.mark.parametrize("preset", ["paper", "full"])
+def test_the_split_holds_no_term_of_mu(models, preset):
+    """On a wet (0.4) and a sanded (1.5) rail the nonlinear model's linear part (A0, B, B_c,
+    C_c, C_n) is that of the dry rail; μ0, b11 and the law's a and c are the scale times
+    theirs.  Were a term of μ left in A0, the integrator's scale-free substep maps would be
+    wrong on a wet rail."""
+    dry = NonlinearWheelsetModel(models[preset])
+    for scale in (0.4, 1.5):
+        wet = dry.with_adhesion_scale(scale)
+        for s0, v in ((0.009, V40), (0.0125, 2.0 * V40), (-0.004, V40)):
+            a, b = dry.at(s0, v), wet.at(s0, v)
+            for name in ("A0", "B", "Bc", "Cc", "Cn"):
+                x, y = getattr(a, name), getattr(b, name)
+                if x is None:
+                    assert y is None
+                    continue
+                assert np.abs(x - y).max() <= 1e-12 * np.abs(x).max(), (name, scale)
+            assert b.mu0 == pytest.approx(scale * a.mu0, rel=1e-13)
+            assert b.b11 == pytest.approx(scale * a.b11, rel=1e-13)
+            assert (b.law.a, b.law.c) == pytest.approx((scale * a.law.a, scale * a.law.c))
+    assert dry.with_adhesion_scale(1.0) is dry
+
+
+def _run(model, method, steps, scale, contact_model="nonlinear", h=1e-3):
+    """v ramping at 1 m/s², s0 creeping up, a torque sinusoid and ``scale(k)`` as
+    adhesion_scale at step k: the outputs at every step and the simulation."""
+    sim = CoSimulation(model, 0.009, V40, contact_model=contact_model, discretisation=method)
+    rows = []
+    for k in range(steps):
+        sim.set_inputs(s0=0.009 + 5e-7 * k, v=V40 + 1e-3 * k, adhesion_scale=scale(k),
+                       torque_excitation=200.0 * np.sin(40.0 * k * h),
+                       vertical_force_left=100.0)
+        sim.step(h)
+        out = sim.outputs().complete()
+        rows.append([float(out[n]) for n in sorted(out)])
+    return sorted(out), np.array(rows), sim
+
+
+def _falling(k):  # 1 -> 0.5 over 300 steps: a new value at every step
+    return 1.0 - 0.5 * min(k, 300) / 300
+
+
+def _creeping(k):  # 1e-5 a step: slowly enough for boxes over the scale to pay
+    return 1.0 - 1e-5 * k
+
+
+@pytest.mark.parametrize("preset", ["paper", "full"])
+def test_nonlinear_fast_takes_the_scale_at_every_step(models, preset):
+    """Nonlinear contact, ``fast``, the scale falling at every step: every output within
+    1e-6 of its peak of the exact discretisation, ``stable`` identical; the substep maps'
+    boxes are those of the same run on a dry rail (the scale enters the law alone) and the
+    outputs' discretiser builds no box over a scale that moves this fast (each box would
+    serve fewer steps than it has nodes): it discretises those points exactly."""
+    model = models[preset]
+    names, exact, _ = _run(model, "exact", 320, _falling)
+    _, fast, sim = _run(model, "fast", 320, _falling)
+    _assert_agree(names, exact, fast)
+    _, _, dry = _run(model, "fast", 320, lambda k: 1.0)
+    maps = [sum(f.boxes_built for f in s._nonlinear._families.values()) for s in (sim, dry)]
+    assert maps[0] == maps[1] > 0
+    boxes = [lb.box for bx in sim.discretiser._boxes.values() for lb in bx]
+    assert all(b.degree[2] == 1 for b in boxes)
+    assert sim.discretiser.exact_points >= 300  # one per value of the ramp
+
+
+@pytest.mark.parametrize("contact_model", ["linear", "nonlinear"])
+def test_boxes_interpolate_over_a_slowly_moving_scale(models, contact_model):
+    """The boxes' Python path (linear contact without the C core, and the outputs of the
+    nonlinear contact), the scale creeping at every step: boxes with width in the scale are
+    built (few: no set-up per value) and every output agrees with the exact discretisation
+    (within 1e-6 of its peak, ``stable`` identical)."""
+    model = models["paper"]
+    names, exact, _ = _run(model, "exact", 400, _creeping, contact_model)
+    _, fast, sim = _run(model, "fast", 400, _creeping, contact_model)
+    assert sim.native() is None  # the boxes step it, not the C core
+    _assert_agree(names, exact, fast)
+    d = sim.discretiser
+    boxes = [lb.box for bx in d._boxes.values() for lb in bx]
+    over_scale = [b for b in boxes if b.degree[2] > 1]
+    # each serves at least as many steps of the ramp as it has nodes (the rule that built it)
+    assert over_scale and all(b.hi[2] - b.lo[2] >= 1e-5 * b.size for b in over_scale)
+    assert d.exact_points + d.boxes_built <= 10  # against 400 values of the scale
