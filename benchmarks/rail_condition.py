@@ -1,7 +1,8 @@
 """The rail condition adhesion_scale on the Python paths: whole runs of the Python FMU's runtime
 (``CoSimulation``, the object its slave steps) with the scale held, jumping (a wet patch),
-falling at every step and creeping, ``fast`` side by side with ``exact`` in one process, every
-step timed from the first (set-up the inputs trigger included), every output read.  Part of
+falling at every step and creeping (with v at 1 m/s², and with the whole point drifting
+slowly: v at 0.1 m/s²), ``fast`` side by side with ``exact`` in one process, every step timed
+from the first (set-up the inputs trigger included), every output read.  Part of
 ``python benchmarks/run.py`` (``--only rail_condition``)."""
 
 from __future__ import annotations
@@ -10,25 +11,30 @@ import math
 import time
 
 V40 = 40.0 / 3.6
-STEPS = 600
+STEPS = 1000
+#: s0 and v moving a step: v at 1 m/s², or the whole point drifting slowly (v at 0.1 m/s²)
+RAMP, SLOW = (5e-7, 1e-3), (1e-7, 1e-4)
 
-#: adhesion_scale at step k
-SCALES = {
-    "held": lambda k: 1.0,
-    "wet patch (1 -> 0.4 at 0.2 s)": lambda k: 1.0 if k < 200 else 0.4,
-    "falling (1 -> 0.5 over 0.3 s)": lambda k: 1.0 - 0.5 * min(max(k - 100, 0), 300) / 300,
-    "creeping (-1e-5 a step)": lambda k: 1.0 - 1e-5 * k,
+#: adhesion_scale at step k and the drift of s0 and v
+CASES = {
+    "held": (lambda k: 1.0, RAMP),
+    "wet patch (1 -> 0.4 at 0.2 s)": (lambda k: 1.0 if k < 200 else 0.4, RAMP),
+    "falling (1 -> 0.5 over 0.3 s)": (
+        lambda k: 1.0 - 0.5 * min(max(k - 100, 0), 300) / 300, RAMP),
+    "creeping (-1e-5 a step)": (lambda k: 1.0 - 1e-5 * k, RAMP),
+    "creeping, slow drift": (lambda k: 1.0 - 1e-5 * k, SLOW),
 }
 
 
-def _run(model, method, contact_model, scale, steps):
+def _run(model, method, contact_model, case, steps):
     """Mean step [s] of a whole run, boxes and exact points of the outputs' discretiser."""
     from wheelset_model.fmu.runtime import CoSimulation
 
+    scale, (ds, dv) = case
     t0 = time.perf_counter()
     sim = CoSimulation(model, 0.009, V40, contact_model=contact_model, discretisation=method)
     for k in range(steps):
-        sim.set_inputs(s0=0.009 + 5e-7 * k, v=V40 + 1e-3 * k, adhesion_scale=scale(k),
+        sim.set_inputs(s0=0.009 + ds * k, v=V40 + dv * k, adhesion_scale=scale(k),
                        torque_excitation=200.0 * math.sin(40.0 * k * 1e-3),
                        vertical_force_left=100.0)
         sim.step(1e-3)
@@ -51,10 +57,10 @@ def rail_condition(quick):
         model = LinearWheelsetModel(mats, rail_preset(preset), modes=16)
         print(f"{contact_model} contact, {preset} preset, {steps} steps of 1 ms "
               "(mean step over the whole run; boxes / exact points of the outputs' map)")
-        for name, scale in SCALES.items():
-            if contact_model == "linear" and name != "creeping (-1e-5 a step)":
-                continue  # linear contact's Python boxes: the case that builds boxes over c
-            fast = _run(model, "fast", contact_model, scale, steps)
-            exact = _run(model, "exact", contact_model, scale, steps)
+        for name, case in CASES.items():
+            if contact_model == "linear" and not name.startswith("creeping"):
+                continue  # linear contact's Python boxes: the cases that could box over c
+            fast = _run(model, "fast", contact_model, case, steps)
+            exact = _run(model, "exact", contact_model, case, steps)
             print(f"  {name:<32} fast {fast[0] * 1e3:8.3f} ms ({fast[1]:3d} / {fast[2]:3d})"
                   f"   exact {exact[0] * 1e3:8.3f} ms   ratio {fast[0] / exact[0]:6.3f}")

@@ -46,13 +46,13 @@ def test_the_split_holds_no_term_of_mu(models, preset):
     assert dry.with_adhesion_scale(1.0) is dry
 
 
-def _run(model, method, steps, scale, contact_model="nonlinear", h=1e-3):
-    """v ramping at 1 m/s², s0 creeping up, a torque sinusoid and ``scale(k)`` as
-    adhesion_scale at step k: the outputs at every step and the simulation."""
+def _run(model, method, steps, scale, contact_model="nonlinear", drift=(5e-7, 1e-3), h=1e-3):
+    """s0 and v moving by ``drift`` a step (the default: v at 1 m/s²), a torque sinusoid and
+    ``scale(k)`` as adhesion_scale at step k: the outputs at every step and the simulation."""
     sim = CoSimulation(model, 0.009, V40, contact_model=contact_model, discretisation=method)
     rows = []
     for k in range(steps):
-        sim.set_inputs(s0=0.009 + 5e-7 * k, v=V40 + 1e-3 * k, adhesion_scale=scale(k),
+        sim.set_inputs(s0=0.009 + drift[0] * k, v=V40 + drift[1] * k, adhesion_scale=scale(k),
                        torque_excitation=200.0 * np.sin(40.0 * k * h),
                        vertical_force_left=100.0)
         sim.step(h)
@@ -65,8 +65,12 @@ def _falling(k):  # 1 -> 0.5 over 300 steps: a new value at every step
     return 1.0 - 0.5 * min(k, 300) / 300
 
 
-def _creeping(k):  # 1e-5 a step: slowly enough for boxes over the scale to pay
+def _creeping(k):  # 1e-5 a step
     return 1.0 - 1e-5 * k
+
+
+#: s0 and v moving slowly enough (v at 0.1 m/s²) for boxes over the scale to pay
+SLOW = (1e-7, 1e-4)
 
 
 @pytest.mark.parametrize("preset", ["paper", "full"])
@@ -91,12 +95,14 @@ def test_nonlinear_fast_takes_the_scale_at_every_step(models, preset):
 @pytest.mark.parametrize("contact_model", ["linear", "nonlinear"])
 def test_boxes_interpolate_over_a_slowly_moving_scale(models, contact_model):
     """The boxes' Python path (linear contact without the C core, and the outputs of the
-    nonlinear contact), the scale creeping at every step: boxes with width in the scale are
-    built (few: no set-up per value) and every output agrees with the exact discretisation
-    (within 1e-6 of its peak, ``stable`` identical)."""
+    nonlinear contact), the scale creeping at every step and s0, v drifting slowly: boxes
+    with width in the scale are built (few: no set-up per value) and every output agrees with
+    the exact discretisation (within 1e-6 of its peak, ``stable`` identical).  With v at
+    1 m/s² instead each box would be left after about 100 steps: none is built over the
+    scale, the points are exact."""
     model = models["paper"]
-    names, exact, _ = _run(model, "exact", 400, _creeping, contact_model)
-    _, fast, sim = _run(model, "fast", 400, _creeping, contact_model)
+    names, exact, _ = _run(model, "exact", 400, _creeping, contact_model, SLOW)
+    _, fast, sim = _run(model, "fast", 400, _creeping, contact_model, SLOW)
     assert sim.native() is None  # the boxes step it, not the C core
     _assert_agree(names, exact, fast)
     d = sim.discretiser
@@ -105,3 +111,7 @@ def test_boxes_interpolate_over_a_slowly_moving_scale(models, contact_model):
     # each serves at least as many steps of the ramp as it has nodes (the rule that built it)
     assert over_scale and all(b.hi[2] - b.lo[2] >= 1e-5 * b.size for b in over_scale)
     assert d.exact_points + d.boxes_built <= 10  # against 400 values of the scale
+    _, _, quick = _run(model, "fast", 150, _creeping, contact_model)
+    d = quick.discretiser
+    assert not [lb for bx in d._boxes.values() for lb in bx if lb.box.degree[2] > 1]
+    assert d.exact_points >= 140

@@ -23,11 +23,12 @@ The rail condition ``adhesion_scale`` c (μ(s, v) times c) is a third coordinate
 handled like s0 and v: while c is held a box has no width in it (one node: the box is the
 (s0, v) box at that c, bit for bit); once c moves from step to step a box has width in c too,
 when it pays: a box that varies in c has at least five times the nodes of one that does not
-(each node one exact discretisation), so it is built only when c moves slowly enough for the
-box to serve as many steps as it has nodes (:data:`SCALE_BOX_NODES`, then the node count of
-the last such box).  Otherwise the point is discretised exactly, as a new point of ``exact``
-is: a jump of c (a wet patch met at one step) and a fast ramp cost one exact discretisation
-per step, a slow ramp a box now and then.
+(each node one exact discretisation), so it is built only when the point moves slowly enough
+— in c, and in s0 and v, which leave the box as well — for the box to serve as many steps as
+it has nodes (:data:`SCALE_BOX_NODES`, then the node count of the last such box).  Otherwise
+the point is discretised exactly, as a new point of ``exact`` is: a jump of c (a wet patch met
+at one step) and a fast ramp cost one exact discretisation per step, a slow drift of the
+whole point a box now and then.
 
 Nothing here knows which entries depend on the operating point: the boxes are built from
 the model's own :meth:`~wheelset_model.rail.linear_model.LinearWheelsetModel.at`, so any change
@@ -152,7 +153,7 @@ class Discretiser:
                         if i:  # the box in use first
                             boxes.insert(0, boxes.pop(i))
                         return BoxStep(lb, s0, v, c)
-                if not moved or self._scale_box_pays(h, c, last[2]):
+                if not moved or self._scale_box_pays(h, (s0, v, c), last):
                     lb = self._new_box(s0, v, c, h, last, moved)
                     if lb is not None:
                         return BoxStep(lb, s0, v, c)
@@ -165,16 +166,25 @@ class Discretiser:
             self._points.popitem(last=False)
         return step
 
-    def _scale_box_pays(self, h: float, c: float, c_last: float) -> bool:
+    def _widths_at(self, h: float, s0: float, v: float) -> tuple:
+        """Half-widths (s0 [1], v [m/s], adhesion_scale relative to it) of the next box of
+        step h: those of the last box built (halved where it needed), else the initial ones."""
+        return self._widths.get(h, (SLIP_WIDTH * max(abs(s0), MIN_SLIP_WIDTH), SPEED_WIDTH * v,
+                                    SCALE_WIDTH))
+
+    def _scale_box_pays(self, h: float, point: tuple, last: tuple) -> bool:
         """Whether a box with width in adhesion_scale, built now, would serve at least as
-        many steps as it has nodes, were c to move on at its last rate (module docstring)."""
-        wc = self._widths.get(h, (0.0, 0.0, SCALE_WIDTH))[2]
-        return 1.8 * wc * c >= abs(c - c_last) * self._scale_nodes.get(h, SCALE_BOX_NODES)
+        many steps as it has nodes, were (s0, v, c) to move on at their last rates: the
+        box is left once any coordinate leaves it (module docstring)."""
+        ws, wv, wc = self._widths_at(h, point[0], point[1])
+        ahead = (1.8 * ws, 1.8 * wv, 1.8 * wc * point[2])  # the box is shifted 0.8 widths
+        served = min((a / abs(p - q) for a, p, q in zip(ahead, point, last) if p != q),
+                     default=math.inf)
+        return served >= self._scale_nodes.get(h, SCALE_BOX_NODES)
 
     def _new_box(self, s0, v, c, h, last, moved):
         self.model_at(c).at(s0, v, 0.0)  # validates the point (raises WheelsetError)
-        ws, wv, wc = self._widths.get(h, (SLIP_WIDTH * max(abs(s0), MIN_SLIP_WIDTH),
-                                          SPEED_WIDTH * v, SCALE_WIDTH))
+        ws, wv, wc = self._widths_at(h, s0, v)
         evaluations = {}
 
         def evaluate(s, vv, cc):
