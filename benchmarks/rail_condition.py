@@ -8,6 +8,9 @@ from the first (set-up the inputs trigger included), every output read.  Part of
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 import time
 
 V40 = 40.0 / 3.6
@@ -64,3 +67,39 @@ def rail_condition(quick):
             exact = _run(model, "exact", contact_model, case, steps)
             print(f"  {name:<32} fast {fast[0] * 1e3:8.3f} ms ({fast[1]:3d} / {fast[2]:3d})"
                   f"   exact {exact[0] * 1e3:8.3f} ms   ratio {fast[0] / exact[0]:6.3f}")
+    _default_threads(steps)
+
+
+#: the full preset's held and falling runs in a process with OpenBLAS's default threads
+THREADS_SCRIPT = """
+import sys
+sys.path.insert(0, sys.argv[1])
+from rail_condition import CASES, _run
+from wheelset_model.axle.assembly import assemble
+from wheelset_model.axle.modelfile import default_model
+from wheelset_model.rail.linear_model import LinearWheelsetModel
+from wheelset_model.rail.terms import rail_preset
+model = LinearWheelsetModel(assemble(default_model()), rail_preset("full"), modes=16)
+for name in ("held", "falling (1 -> 0.5 over 0.3 s)"):
+    print(name, *(f"{_run(model, m, 'nonlinear', CASES[name], int(sys.argv[2]))[0]:.6e}"
+                  for m in ("fast", "exact")))
+"""
+
+
+def _default_threads(steps):
+    """The set-up a step triggers runs on one BLAS thread in any host: the full preset's runs
+    in a process with OpenBLAS's default threads, beside the same runs pinned to one."""
+    print("nonlinear contact, full preset, OpenBLAS's default threads against one thread "
+          "(mean step of the whole run, fast / exact)")
+    here = os.path.dirname(os.path.abspath(__file__))
+    for label, threads in (("default threads", None), ("one thread", "1")):
+        env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+        if threads:
+            env["OPENBLAS_NUM_THREADS"] = threads
+        out = subprocess.run([sys.executable, "-c", THREADS_SCRIPT, here, str(steps // 2)],
+                             env=env, capture_output=True, text=True, check=True).stdout
+        for line in out.splitlines():
+            name, fast, exact = line.rsplit(" ", 2)
+            print(f"  {label:<16} {name:<32} fast {float(fast) * 1e3:8.3f} ms"
+                  f"   exact {float(exact) * 1e3:8.3f} ms")
+

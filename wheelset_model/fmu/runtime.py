@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wheelset_model._threads import one_blas_thread
 from wheelset_model.stepping.discretisation import BoxStep, Discretiser, check_discretisation
 from wheelset_model.stepping.step_maps import outputs_of
 from wheelset_model.errors import WheelsetError
@@ -146,7 +147,8 @@ class CoSimulation:
         key = (st.s0, st.v, st.A, st.scale)
         om = self._op_cache.get(key)
         if om is None:
-            om = self.discretiser.model_at(st.scale).at(st.s0, st.v, st.A)
+            with one_blas_thread():  # set-up in a host's process: small matrices
+                om = self.discretiser.model_at(st.scale).at(st.s0, st.v, st.A)
             self._op_cache[key] = om
             if len(self._op_cache) > CACHE_SIZE:
                 self._op_cache.popitem(last=False)

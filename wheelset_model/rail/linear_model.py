@@ -108,7 +108,10 @@ class OperatingModel:
 
     @cached_property
     def poles(self) -> np.ndarray:
-        return sla.eigvals(self.A)
+        from wheelset_model._threads import one_blas_thread
+
+        with one_blas_thread():  # read at a step, in a host's process: a small matrix
+            return sla.eigvals(self.A)
 
     @cached_property
     def max_real(self) -> float:

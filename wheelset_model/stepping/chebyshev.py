@@ -280,6 +280,15 @@ def build_box(evaluate, lo, hi, groups, max_nodes: int = 85) -> ChebyshevBox:
             raise BoxFailed(f"direction {d} not resolved with {limit} nodes on the box "
                             f"{lo}..{hi}", d)
         level[d] += 1
+    kept, estimate = _truncate(norms, groups, shape)
+    coef = np.array([C[ijk] for ijk in kept])
+    return ChebyshevBox(lo, hi, kept, coef, shape, estimate, nodes)
+
+
+def _truncate(norms: dict, groups, shape: tuple):
+    """``(kept, estimate)``: the coefficient indices needed by some group (the smallest ones
+    whose norms add up to at most a quarter of its tolerance dropped; the mean always kept,
+    first) and each group's error estimate (interpolation tail plus what was dropped)."""
     keep = np.zeros(shape, bool)
     estimate = {}
     for g in groups:
@@ -292,6 +301,4 @@ def build_box(evaluate, lo, hi, groups, max_nodes: int = 85) -> ChebyshevBox:
         estimate[g.name] = float(max(tail_norm(nrm, d) for d in range(DIMENSIONS))
                                  + nrm[~need.reshape(shape)].sum())
     keep[0, 0, 0] = True  # the mean comes first (callers rely on it)
-    kept = [tuple(int(i) for i in ijk) for ijk in zip(*np.nonzero(keep))]
-    coef = np.array([C[ijk] for ijk in kept])
-    return ChebyshevBox(lo, hi, kept, coef, shape, estimate, nodes)
+    return [tuple(int(i) for i in ijk) for ijk in zip(*np.nonzero(keep))], estimate

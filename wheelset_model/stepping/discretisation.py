@@ -45,6 +45,7 @@ from collections import OrderedDict
 import numpy as np
 import scipy.linalg as sla
 
+from wheelset_model._threads import one_blas_thread
 from wheelset_model.errors import WheelsetError
 from wheelset_model.rail.adhesion import MAX_ADHESION_SCALE
 from wheelset_model.rail.linear_model import discretise
@@ -154,12 +155,14 @@ class Discretiser:
                             boxes.insert(0, boxes.pop(i))
                         return BoxStep(lb, s0, v, c)
                 if not moved or self._scale_box_pays(h, (s0, v, c), last):
-                    lb = self._new_box(s0, v, c, h, last, moved)
+                    with one_blas_thread():  # set-up in a host's process: small matrices
+                        lb = self._new_box(s0, v, c, h, last, moved)
                     if lb is not None:
                         return BoxStep(lb, s0, v, c)
             else:
                 self._boxes[h] = []
-        step = ExactStep(self.model_at(c).at(s0, v, A), h)
+        with one_blas_thread():
+            step = ExactStep(self.model_at(c).at(s0, v, A), h)
         self.exact_points += 1
         self._points[key] = step
         if len(self._points) > CACHE_SIZE:

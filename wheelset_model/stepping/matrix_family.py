@@ -10,6 +10,7 @@ from collections import OrderedDict
 
 import numpy as np
 
+from wheelset_model._threads import one_blas_thread
 from wheelset_model.stepping.chebyshev import BoxFailed, Group, build_box
 from wheelset_model.stepping.discretisation import (CACHE_SIZE, MAX_SHRINK, MIN_SLIP_WIDTH, SLIP_WIDTH, SPEED_WIDTH,
                              TOL_STEP, box_bounds, check_discretisation)
@@ -63,11 +64,13 @@ class MatrixFamily:
                     if i:  # the box in use first
                         self._boxes.insert(0, self._boxes.pop(i))
                     return np.dot(box.weights(s0, v), box.coef).reshape(shape)
-            made = self._new_box(s0, v, last)
+            with one_blas_thread():  # set-up in a host's process: small matrices
+                made = self._new_box(s0, v, last)
             if made is not None:
                 box, shape = made
                 return (box.weights(s0, v) @ box.coef).reshape(shape)
-        value = self.evaluate(s0, v)
+        with one_blas_thread():
+            value = self.evaluate(s0, v)
         self._points[key] = value
         if len(self._points) > CACHE_SIZE:
             self._points.popitem(last=False)

@@ -12,6 +12,7 @@ from collections import OrderedDict
 
 import numpy as np
 
+from wheelset_model._threads import one_blas_thread
 from wheelset_model.stepping import etd_kernels as kernels
 from wheelset_model.stepping.discretisation import check_discretisation, column_weights, energy_weights
 from wheelset_model.stepping.etd_maps import law_vector, phi_functions, stacked_maps
@@ -95,9 +96,13 @@ class NonlinearIntegrator:
     def operating(self, s0, v, A=0.0, c=1.0) -> NonlinearOperatingModel:
         """The split model at (s0 [1], v [m/s], A [1]) on the rail condition adhesion_scale
         ``c`` [1], cached."""
-        return self._cached(self._ops, (s0, v, A, c), lambda: self._cached(
-            self._models, c, lambda: self.model.with_adhesion_scale(c), self.cache_size).at(
-                s0, v, A, self.speed_hold), self.cache_size)
+        def make():
+            model = self._cached(self._models, c, lambda: self.model.with_adhesion_scale(c),
+                                 self.cache_size)
+            with one_blas_thread():  # set-up in a host's process: small matrices
+                return model.at(s0, v, A, self.speed_hold)
+
+        return self._cached(self._ops, (s0, v, A, c), make, self.cache_size)
 
     def _step_model(self, s0, v, A, c=1.0):
         """The operating model a step needs.  ``fast``, elastic shaft, once a first point

@@ -230,10 +230,15 @@ def for_model(lin, resources: str | None = None, max_substep: float = MAX_SUBSTE
     WheelsetError
         When the model's pieces do not rebuild it (:func:`~.data.native_model`).
     """
+    from wheelset_model._threads import one_blas_thread
     from wheelset_model.fmu.native.data import native_model, pole_scan
 
     path = library(resources)
     if path is None:
         return None
-    nm = native_model(lin)
-    return NativeStepper(nm, pole_scan(nm), path, max_substep)
+    # made when first needed, in a host's process whose BLAS threads we do not control: on
+    # one thread, so that its round-off is that of every other process
+    with one_blas_thread():
+        nm = native_model(lin)
+        scan = pole_scan(nm)
+    return NativeStepper(nm, scan, path, max_substep)
