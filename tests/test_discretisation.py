@@ -41,10 +41,10 @@ def _box_step(model, h, *points):
 
 
 #: operating points of a run that moves in (s0, v), and of one whose adhesion_scale ramps too,
-#: slowly enough for a box over it to pay (1e-5 a step)
+#: the whole point slowly enough for a box over the scale to pay (c 1e-5, s0 1e-7 a step)
 RUNS = {"held": [(0.009, 11.11), (0.009 + 1e-6, 11.11 + 1e-4)],
-        "ramping": [(0.009, 11.11, 1.0), (0.009 + 1e-6, 11.11 + 1e-4, 1.0 - 1e-5),
-                    (0.009 + 2e-6, 11.11 + 2e-4, 1.0 - 2e-5)]}
+        "ramping": [(0.009, 11.11, 1.0), (0.009 + 1e-7, 11.11 + 1e-4, 1.0 - 1e-5),
+                    (0.009 + 2e-7, 11.11 + 2e-4, 1.0 - 2e-5)]}
 
 
 @pytest.mark.parametrize("rail", sorted(RUNS))

@@ -46,13 +46,52 @@ def test_the_split_holds_no_term_of_mu(models, preset):
     assert dry.with_adhesion_scale(1.0) is dry
 
 
-def _run(model, method, steps, scale, contact_model="nonlinear", drift=(5e-7, 1e-3), h=1e-3):
-    """s0 and v moving by ``drift`` a step (the default: v at 1 m/s²), a torque sinusoid and
-    ``scale(k)`` as adhesion_scale at step k: the outputs at every step and the simulation."""
-    sim = CoSimulation(model, 0.009, V40, contact_model=contact_model, discretisation=method)
+@pytest.mark.parametrize("A", [0.0, 0.05])
+@pytest.mark.parametrize("method", ["exact", "fast"])
+def test_a_wet_rail_equals_a_model_built_on_the_wet_law(models, method, A):
+    """Nonlinear contact, elastic and viscoelastic shaft: a run with adhesion_scale 0.4 set
+    before the first step (its outputs read then, as an FMU master does) equals a run of a
+    model built from scratch on the law with a and c times 0.4 (every output within 1e-9 of
+    its peak).  Were the maps shared between rails with A > 0, the viscoelastic run would be
+    off by about 5e-3 of a peak."""
+    from dataclasses import replace
+
+    from wheelset_model.rail.adhesion import AdhesionLaw, adhesion_coefficient
+
+    base = models["full"]
+    law = base.params.adhesion
+    wet_law = AdhesionLaw(a=law.a * 0.4, b=law.b, c=law.c * 0.4, rho=law.rho)
+    wet = LinearWheelsetModel(base.matrices, replace(base.params, adhesion=wet_law), modes=16)
+    runs = []
+    for model, scale in ((base, 0.4), (wet, 1.0)):
+        sim = CoSimulation(model, 0.009, V40, A, contact_model="nonlinear",
+                           discretisation=method)
+        sim.set_inputs(adhesion_scale=scale, vertical_force_left=2000.0)
+        rows = [sim.outputs().complete()]
+        for k in range(60):
+            sim.set_inputs(v=V40 + 1e-3 * k, torque_excitation=300.0 * np.sin(0.05 * k))
+            sim.step(1e-3)
+            rows.append(sim.outputs().complete())
+        runs.append(np.array([[float(r[n]) for n in sorted(r)] for r in rows]))
+    got, ref = runs
+    peaks = np.maximum(np.abs(ref).max(axis=0), 1e-300)
+    assert (np.abs(got - ref).max(axis=0) <= 1e-9 * peaks + 1e-12).all(), (
+        np.abs(got - ref).max(axis=0) / peaks)
+    # before any step (x = 0): the wet law's force at s0, 0.4 times the dry one
+    force = sorted(rows[0]).index("adhesion_force_left")
+    dry = base.params.normal_load * adhesion_coefficient(0.009, V40, law)
+    assert got[0, force] == pytest.approx(0.4 * dry, rel=1e-12)
+
+
+def _run(model, method, steps, scale, contact_model="nonlinear", drift=(5e-7, 1e-3), h=1e-3,
+         s_start=0.009):
+    """s0 from ``s_start`` and v moving by ``drift`` a step (the default: v at 1 m/s²), a torque
+    sinusoid and ``scale(k)`` as adhesion_scale at step k: the outputs at every step and the
+    simulation."""
+    sim = CoSimulation(model, s_start, V40, contact_model=contact_model, discretisation=method)
     rows = []
     for k in range(steps):
-        sim.set_inputs(s0=0.009 + drift[0] * k, v=V40 + drift[1] * k, adhesion_scale=scale(k),
+        sim.set_inputs(s0=s_start + drift[0] * k, v=V40 + drift[1] * k, adhesion_scale=scale(k),
                        torque_excitation=200.0 * np.sin(40.0 * k * h),
                        vertical_force_left=100.0)
         sim.step(h)
@@ -88,21 +127,26 @@ def test_nonlinear_fast_takes_the_scale_at_every_step(models, preset):
     maps = [sum(f.boxes_built for f in s._nonlinear._families.values()) for s in (sim, dry)]
     assert maps[0] == maps[1] > 0
     boxes = [lb.box for bx in sim.discretiser._boxes.values() for lb in bx]
-    assert all(b.degree[2] == 1 for b in boxes)
+    assert boxes and all(b.degree[2] == 1 for b in boxes)
     assert sim.discretiser.exact_points >= 300  # one per value of the ramp
 
 
-@pytest.mark.parametrize("contact_model", ["linear", "nonlinear"])
-def test_boxes_interpolate_over_a_slowly_moving_scale(models, contact_model):
+@pytest.mark.parametrize("contact_model, s_start", [("linear", 0.009), ("nonlinear", 0.009),
+                                                     ("linear", 0.012)])
+def test_boxes_interpolate_over_a_slowly_moving_scale(models, contact_model, s_start):
     """The boxes' Python path (linear contact without the C core, and the outputs of the
     nonlinear contact), the scale creeping at every step and s0, v drifting slowly: boxes
     with width in the scale are built (few: no set-up per value) and every output agrees with
-    the exact discretisation (within 1e-6 of its peak, ``stable`` identical).  With v at
+    the exact discretisation (within 1e-6 of its peak, ``stable`` identical); from s0 = 0.012,
+    past the adhesion peak (linear contact: the nonlinear slip runs away there), the slip pole
+    is unstable and moves with the scale (8.6 1/s times it), so ``max_pole_real`` holds the interpolation over the scale to account.  With v at
     1 m/s² instead each box would be left after about 100 steps: none is built over the
     scale, the points are exact."""
     model = models["paper"]
-    names, exact, _ = _run(model, "exact", 400, _creeping, contact_model, SLOW)
-    _, fast, sim = _run(model, "fast", 400, _creeping, contact_model, SLOW)
+    names, exact, _ = _run(model, "exact", 400, _creeping, contact_model, SLOW, s_start=s_start)
+    _, fast, sim = _run(model, "fast", 400, _creeping, contact_model, SLOW, s_start=s_start)
+    if s_start > 0.01:
+        assert exact[:, names.index("max_pole_real")].min() > 8.0
     assert sim.native() is None  # the boxes step it, not the C core
     _assert_agree(names, exact, fast)
     d = sim.discretiser

@@ -56,3 +56,53 @@ def test_set_up_of_a_step_runs_on_one_thread(default_matrices, monkeypatch, cont
     assert ("phi_functions" in names) is (contact_model == "nonlinear")
     assert all(threads == {1} for _, threads in seen), seen
     assert np.isfinite(sim.state.x).all()
+
+
+def test_overlapping_uses_share_the_limit(monkeypatch):
+    """Two threads of one master whose set-up overlaps (A enters, B enters, A leaves, B
+    leaves): the limit is set once, by A, and the host's setting restored once, after B has
+    left — not when A leaves, under B's work.  (Observed on a recording controller: OpenBLAS
+    reports its thread count unreliably to threads other than the one that set it, although
+    the limit acts on all of them.)"""
+    import threading
+
+    from wheelset_model import _threads
+
+    events = []
+
+    class Limiter:
+        def restore_original_limits(self):
+            events.append("restore")
+
+    class Controller:
+        def limit(self, limits, user_api):
+            events.append(("limit", limits, user_api))
+            return Limiter()
+
+    monkeypatch.setattr(_threads, "_CONTROLLER", [Controller()])
+    a_in, b_in, a_out = threading.Event(), threading.Event(), threading.Event()
+
+    def first():
+        with one_blas_thread():
+            a_in.set()
+            b_in.wait(10)
+        events.append("A left")
+        a_out.set()
+
+    def second():
+        a_in.wait(10)
+        with one_blas_thread():
+            b_in.set()
+            a_out.wait(10)
+            events.append("B works")
+        events.append("B left")
+
+    workers = [threading.Thread(target=f) for f in (first, second)]
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join(20)
+    assert events == [("limit", 1, "blas"), "A left", "B works", "restore", "B left"]
+    with one_blas_thread():  # and a later use sets it again
+        pass
+    assert events[-2:] == [("limit", 1, "blas"), "restore"]

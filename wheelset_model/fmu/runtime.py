@@ -113,7 +113,8 @@ class CoSimulation:
     input like s0 and v: the native core takes it at every step, the boxes of ``fast``
     interpolate over it as over s0 and v (a third coordinate,
     :mod:`wheelset_model.stepping.discretisation`), and the nonlinear contact's integrator
-    takes it into its force law at every step (its substep maps hold no term of μ).
+    takes it into its force law at every step (with the elastic shaft its substep maps hold
+    no term of μ).
     """
 
     def __init__(self, model: LinearWheelsetModel, s0: float = 0.009,

@@ -202,9 +202,11 @@ class NonlinearWheelsetModel:
     def with_adhesion_scale(self, scale: float) -> "NonlinearWheelsetModel":
         """This model on another rail condition: μ(s, v) times ``scale`` [1]
         (:meth:`~wheelset_model.rail.linear_model.LinearWheelsetModel.with_adhesion_scale`);
-        a light copy sharing the creep rows and the axle's torque row.  The split's linear
-        part (A0, B, B_c, C_c, C_n of :meth:`at`) holds no term of μ, so it is the same on
-        every rail; the law, μ0 and b11 scale.  ``scale = 1`` returns this model.
+        a light copy sharing the creep rows and the axle's torque row.  With the elastic shaft
+        (A = 0) the split's linear part (A0, B, B_c, C_c, C_n of :meth:`at`) holds no term of
+        μ, so it is the same on every rail; the law, μ0 and b11 scale.  (A viscoelastic
+        shaft's realisation moves with b11: its A0 differs slightly from rail to rail.)
+        ``scale = 1`` returns this model.
 
         Raises
         ------

@@ -23,12 +23,14 @@ The rail condition ``adhesion_scale`` c (μ(s, v) times c) is a third coordinate
 handled like s0 and v: while c is held a box has no width in it (one node: the box is the
 (s0, v) box at that c, bit for bit); once c moves from step to step a box has width in c too,
 when it pays: a box that varies in c has at least five times the nodes of one that does not
-(each node one exact discretisation), so it is built only when the point moves slowly enough
-— in c, and in s0 and v, which leave the box as well — for the box to serve as many steps as
-it has nodes (:data:`SCALE_BOX_NODES`, then the node count of the last such box).  Otherwise
-the point is discretised exactly, as a new point of ``exact`` is: a jump of c (a wet patch met
-at one step) and a fast ramp cost one exact discretisation per step, a slow drift of the
-whole point a box now and then.
+(each node one exact discretisation and eigen-solution), so it is built only when the point
+moves slowly enough — in c, and in s0 and v, which leave the box as well — for the box to
+serve :data:`SCALE_BOX_MARGIN` times as many steps as it would have nodes (estimated from the
+node counts per direction of the last boxes, 5 before any; the widths those of the last box).
+Otherwise the point is discretised exactly, as a new point of ``exact`` is: a jump of c (a wet
+patch met at one step) and a fast ramp cost one exact discretisation per step, a slow drift of
+the whole point a box now and then.  While c moves, s0 or v that did not move at this step
+get no width (one node: a box over c alone costs 5 nodes, not 405).
 
 Nothing here knows which entries depend on the operating point: the boxes are built from
 the model's own :meth:`~wheelset_model.rail.linear_model.LinearWheelsetModel.at`, so any change
@@ -50,10 +52,10 @@ from wheelset_model.errors import WheelsetError
 from wheelset_model.rail.adhesion import MAX_ADHESION_SCALE
 from wheelset_model.rail.linear_model import discretise
 from wheelset_model.rail.terms import MIN_SPEED
-from wheelset_model.stepping.chebyshev import BoxFailed
+from wheelset_model.stepping.chebyshev import LEVELS, BoxFailed
 from wheelset_model.stepping.step_maps import NO_GEOMETRY, BoxStep, ExactStep, LinearBox
 from wheelset_model.stepping.tolerances import (CACHE_SIZE, DISCRETISATIONS, MAX_SHRINK,
-                                                MIN_SLIP_WIDTH, SCALE_BOX_NODES, SCALE_WIDTH,
+                                                MIN_SLIP_WIDTH, SCALE_BOX_MARGIN, SCALE_WIDTH,
                                                 SLIP_WIDTH,
                                                 SPEED_ONLY_WIDENING, SPEED_WIDTH, TOL_OUTPUT,
                                                 TOL_POLE, TOL_STEP, ZERO_BAND, column_weights,
@@ -61,7 +63,7 @@ from wheelset_model.stepping.tolerances import (CACHE_SIZE, DISCRETISATIONS, MAX
 
 #: the discretised models and tolerances live in step_maps / tolerances; named here too
 __all__ = ["BoxStep", "CACHE_SIZE", "DISCRETISATIONS", "Discretiser", "ExactStep", "LinearBox",
-           "MAX_SHRINK", "MIN_SLIP_WIDTH", "NO_GEOMETRY", "SCALE_BOX_NODES", "SCALE_WIDTH", "SLIP_WIDTH",
+           "MAX_SHRINK", "MIN_SLIP_WIDTH", "NO_GEOMETRY", "SCALE_BOX_MARGIN", "SCALE_WIDTH", "SLIP_WIDTH",
            "SPEED_WIDTH",
            "TOL_OUTPUT", "TOL_POLE", "TOL_STEP", "ZERO_BAND", "box_bounds",
            "check_discretisation", "column_weights", "energy_weights"]
@@ -96,7 +98,7 @@ class Discretiser:
         self._points: OrderedDict = OrderedDict()
         self._boxes: dict = {}
         self._widths = {}
-        self._scale_nodes = {}  # nodes of the last box with width in adhesion_scale
+        self._degrees = {}  # nodes per direction of the last boxes that varied in it
         self._last = {}
         self._models: OrderedDict = OrderedDict()  # adhesion_scale -> the model on that rail
         self._origin = None  # the first operating point (box_bounds)
@@ -181,9 +183,12 @@ class Discretiser:
         box is left once any coordinate leaves it (module docstring)."""
         ws, wv, wc = self._widths_at(h, point[0], point[1])
         ahead = (1.8 * ws, 1.8 * wv, 1.8 * wc * point[2])  # the box is shifted 0.8 widths
-        served = min((a / abs(p - q) for a, p, q in zip(ahead, point, last) if p != q),
+        moving = [p != q for p, q in zip(point, last)]
+        served = min((a / abs(p - q) for a, p, q, m in zip(ahead, point, last, moving) if m),
                      default=math.inf)
-        return served >= self._scale_nodes.get(h, SCALE_BOX_NODES)
+        degrees = self._degrees.get(h, (LEVELS[0],) * 3)
+        nodes = math.prod(n for n, m in zip(degrees, moving) if m)
+        return served >= SCALE_BOX_MARGIN * nodes
 
     def _new_box(self, s0, v, c, h, last, moved):
         self.model_at(c).at(s0, v, 0.0)  # validates the point (raises WheelsetError)
@@ -201,8 +206,11 @@ class Discretiser:
             return hit
 
         for _ in range(MAX_SHRINK):
-            lo, hi = box_bounds(s0, v, ws, wv, s0 - last[0], v - last[1], self._origin,
-                                c, wc * c if moved else 0.0, c - last[2])
+            # while c moves, a coordinate that did not move at this step gets no width
+            lo, hi = box_bounds(s0, v, ws if s0 != last[0] or not moved else 0.0,
+                                wv if v != last[1] or not moved else 0.0, s0 - last[0],
+                                v - last[1], self._origin, c, wc * c if moved else 0.0,
+                                c - last[2])
             try:
                 lb = LinearBox(self.model, h, lo, hi, evaluate)
             except BoxFailed as exc:
@@ -214,8 +222,8 @@ class Discretiser:
                     wc *= 0.5
                 continue
             self._widths[h] = (ws, wv, wc)
-            if lb.box.degree[2] > 1:
-                self._scale_nodes[h] = lb.box.size
+            self._degrees[h] = tuple(n if n > 1 else old for n, old in zip(
+                lb.box.degree, self._degrees.get(h, (LEVELS[0],) * 3)))
             boxes = self._boxes[h]
             boxes.insert(0, lb)
             del boxes[CACHE_SIZE:]

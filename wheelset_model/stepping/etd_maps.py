@@ -2,8 +2,8 @@
 wheel-force law (:mod:`wheelset_model.stepping.nonlinear_integrator`).
 
 The maps come from the split model's linear part (A0, B, B_c and the observation rows), which
-holds no term of μ: the rail condition adhesion_scale enters the law alone
-(:meth:`~wheelset_model.rail.nonlinear.NonlinearWheelsetModel.with_adhesion_scale`)."""
+with the elastic shaft holds no term of μ: the rail condition adhesion_scale enters the law
+alone (:meth:`~wheelset_model.rail.nonlinear.NonlinearWheelsetModel.with_adhesion_scale`)."""
 
 from __future__ import annotations
 

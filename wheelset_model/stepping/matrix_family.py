@@ -48,7 +48,7 @@ class MatrixFamily:
                 buffers = self._buffers
                 if buffers is None or buffers[0] is not box:  # entries off the support: the mean
                     buffers = self._buffers = (box, box.coef[0].reshape(shape).copy(),
-                                               np.empty(box.degree[0] * box.degree[1]))
+                                               np.empty(box.size))
                 return buffers
         return None
 

@@ -109,7 +109,8 @@ class NonlinearIntegrator:
         is known: that point's model with s0, v, the law (adhesion_scale c) and μ0 replaced
         (the step's matrices come from the interpolated maps; B, B_c, C_c do not depend on
         the operating point, which is checked once against the exact model, else the
-        integrator stays exact; nor on the rail condition: the split holds no term of μ)."""
+        integrator stays exact; nor, with the elastic shaft, on the rail condition: the split
+        holds no term of μ)."""
         ref = self._reference
         if self.discretisation == "exact" or A != 0.0 or ref is None:
             nom = self.operating(s0, v, A, c)
@@ -161,10 +162,14 @@ class NonlinearIntegrator:
             (a.Cn is None and b.Cn is None) or (a.Cn is not None and b.Cn is not None
                                                 and np.allclose(a.Cn, b.Cn, rtol=1e-12, atol=0)))
 
-    def _family(self, A, hs, q: int) -> MatrixFamily:
+    def _family(self, A, hs, q: int, c: float = 1.0) -> MatrixFamily:
         """The :class:`MatrixFamily` of :func:`stacked_maps` for substep ``hs`` [s] with ``q``
-        observation rows, exact or interpolated (``discretisation``)."""
-        key = (A, hs)
+        observation rows, exact or interpolated (``discretisation``).  The elastic shaft's
+        maps are those of every rail condition (the split holds no term of μ); a
+        viscoelastic shaft's realisation moves its poles with b11, so its maps hold μ: one
+        family per adhesion_scale ``c`` [1] then."""
+        rail = 1.0 if A == 0.0 else c
+        key = (A, hs) if A == 0.0 else (A, hs, c)
         last = self._family_last
         if last is not None and last[0] == key:  # the family of the last step
             return last[1]
@@ -172,7 +177,7 @@ class NonlinearIntegrator:
         if fam is None:
             method = self.discretisation if A == 0.0 else "exact"
             fam = self._families[key] = MatrixFamily(
-                lambda s, vv: stacked_maps(self.operating(s, vv, A), hs), method,
+                lambda s, vv: stacked_maps(self.operating(s, vv, A, rail), hs), method,
                 lambda Gt: column_weights(Gt.T, self._row_weights(Gt), Gt.shape[1] - q),
                 self._row_weights)
             if len(self._families) > self.cache_size:
@@ -246,7 +251,7 @@ class NonlinearIntegrator:
         if record is None:  # one call; the substep count of the last step is tried first
             n = self._counts.get(h, nmin)
             for _ in range(2):
-                fam = self._family(A, h / n, O.shape[0])
+                fam = self._family(A, h / n, O.shape[0], c)
                 hit = fam.box_at(s0, v)
                 if hit is not None:  # map formed and output basis computed by the kernel
                     box, Gt, scratch = hit
@@ -272,7 +277,7 @@ class NonlinearIntegrator:
             if ns:
                 kernels.box_basis(geo, ns, nv, nc, s0, v, c, basis)
             n = int(kernels.substep_count(O, x, law, nmin, rate))
-            Gt, no = self._family(A, h / n, O.shape[0])(s0, v), np.empty(0)
+            Gt, no = self._family(A, h / n, O.shape[0], c)(s0, v), np.empty(0)
             for k in range(n):
                 status, sl, sr, tf = kernels.advance_step(
                     Gt, O, x, u, 1, h / n, t + k * h / n, law, loads, out, 1, 0.0, C0, U, V,

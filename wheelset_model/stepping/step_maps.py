@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 
+from wheelset_model._threads import one_blas_thread
 from wheelset_model.rail.linear_model import discretise
 from wheelset_model.stepping import kernels
 from wheelset_model.stepping.chebyshev import Group, build_box
@@ -224,7 +225,8 @@ class BoxStep:
                 elif m - e > pb.thr_hi:
                     self._pole = (m, False)
             if self._pole is None:  # undecided (or no trusted branches): exact poles
-                om = lb.model.with_adhesion_scale(self.c).at(self.s0, self.v, 0.0)
+                with one_blas_thread():  # set-up in a host's process: small matrices
+                    om = lb.model.with_adhesion_scale(self.c).at(self.s0, self.v, 0.0)
                 self._pole = (om.max_real, om.stable)
         return self._pole
 

@@ -22,9 +22,10 @@ CACHE_SIZE = 8
 SLIP_WIDTH, MIN_SLIP_WIDTH, SPEED_WIDTH = 0.0125, 1e-3, 0.005
 #: Box half-width in adhesion_scale c relative to c, once c moves from step to step.
 SCALE_WIDTH = 0.005
-#: Steps a box with width in adhesion_scale must be expected to serve before one is built,
-#: until one has been (then its node count): its smallest grid, 5 nodes per coordinate.
-SCALE_BOX_NODES = 125
+#: A box with width in adhesion_scale is built only when it is expected to serve this many
+#: times as many steps as it would have nodes: a node costs an exact step and its share of the
+#: fit, a box that must be shrunk first costs more, a clamped one serves fewer steps.
+SCALE_BOX_MARGIN = 2.0
 #: A box along v alone (s0 still at its first value: a speed sweep) is this many times wider
 #: in v: its nodes cost one model evaluation each instead of one per s0 node, and a vehicle
 #: that accelerates at 1 m/s² then needs a new box every 0.4 s instead of every 0.1 s
