@@ -22,18 +22,16 @@ from wheelset_model.stepping.nonlinear_integrator import NonlinearIntegrator, ph
 ROOT = Path(__file__).resolve().parents[1]
 V40 = 40.0 / 3.6
 
-#: a short nonlinear run: full preset, 8 modes, torque pulses, 1 ms steps (10 substeps)
+#: a short nonlinear run of the model pickled in argv[1] (full preset, 8 modes): torque pulses,
+#: 1 ms steps (10 substeps)
 RUN = """
-import json, sys
+import json, pickle, sys
 import numpy as np
-from wheelset_model import assemble
-from wheelset_model.axle.modelfile import default_model
-from wheelset_model.rail.terms import rail_preset
-from wheelset_model.rail.linear_model import LinearWheelsetModel
 from wheelset_model.rail.nonlinear import NonlinearWheelsetModel
 from wheelset_model.stepping.jit import COMPILED
 from wheelset_model.stepping.nonlinear_integrator import NonlinearIntegrator
-lin = LinearWheelsetModel(assemble(default_model()), rail_preset("full"), modes=8)
+with open(sys.argv[1], "rb") as f:
+    lin = pickle.load(f)
 ig = NonlinearIntegrator(NonlinearWheelsetModel(lin), discretisation="exact")
 x, u = np.zeros(2 * lin.m), np.zeros(3)
 xs = []
@@ -45,25 +43,32 @@ print(json.dumps({"compiled": COMPILED, "x": xs}))
 """
 
 
-def _run(no_jit: bool) -> dict:
-    # one BLAS thread, as the library builds its models (wheelset_model._threads): the reduced
-    # coordinates come from eigenvectors whose signs and round-off change with the thread count
-    # (1 against 2 threads: states of opposite sign), so two processes must build alike
+def _run(no_jit: bool, model_file) -> dict:
+    # one model for both processes, built here: the reduced coordinates come from eigenvectors
+    # whose signs and round-off change with the BLAS thread count (1 against 2 threads: states
+    # of opposite sign) and, at about 1 run in 15, between processes on the same count
+    # (1.9e-7 of the peak), so two processes building their own would compare two models
     env = {**os.environ, "PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": "1",
            "OMP_NUM_THREADS": "1"}
     env.pop("WHEELSET_NO_JIT", None)
     if no_jit:
         env["WHEELSET_NO_JIT"] = "1"
-    out = subprocess.run([sys.executable, "-c", RUN], env=env, capture_output=True, text=True,
-                         timeout=600, check=True).stdout
+    out = subprocess.run([sys.executable, "-c", RUN, str(model_file)], env=env,
+                         capture_output=True, text=True, timeout=600, check=True).stdout
     return json.loads(out.splitlines()[-1])
 
 
-def test_compiled_kernels_equal_their_interpreted_source():
-    """The same source, compiled (Numba) and interpreted: the same states to round-off (the
-    compiled substep product may fuse multiply-adds, nothing else of fast-math; 12 steps of
-    10 substeps)."""
-    compiled, interpreted = _run(False), _run(True)
+def test_compiled_kernels_equal_their_interpreted_source(tmp_path):
+    """The same source, compiled (Numba) and interpreted, on the same model: the same states
+    to round-off (the compiled substep product may fuse multiply-adds, nothing else of
+    fast-math; 12 steps of 10 substeps)."""
+    import pickle
+
+    model_file = tmp_path / "model.pickle"
+    with open(model_file, "wb") as f:
+        pickle.dump(LinearWheelsetModel(assemble(default_model()), rail_preset("full"),
+                                        modes=8), f)
+    compiled, interpreted = _run(False, model_file), _run(True, model_file)
     assert compiled["compiled"] and not interpreted["compiled"]
     a, b = np.array(compiled["x"]), np.array(interpreted["x"])
     assert np.abs(a).max() > 0
