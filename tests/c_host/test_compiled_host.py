@@ -75,7 +75,10 @@ def test_20_runs_in_a_minimal_environment_equal_fmpy(c_host, unzipped, wheelset_
     """The reference is fmpy in a process of its own: in the test process, which has imported
     every test module and run the session's fixtures, the FMU's Python code shares that
     interpreter, and the two once differed by 1.1e-9 and 1.9e-9 of the twist's peak (first test
-    of a full run; 3.6e-14 whenever run alone or in a process of its own; cause not found)."""
+    of a full run; 3.6e-14 whenever run alone or in a process of its own).  Likely cause, found
+    later: the fitted track realisation (``rail.track_fit``, least squares ending on its ftol in
+    a flat valley) differs between processes on the same input in about one of three, and with
+    it the reduced model; the host and the reference each build their own."""
     env = c_host.clean_env(path_first=foreign_python)
     runs = c_host.run(unzipped, "WheelsetRail", STEPS, H, runs=RUNS, env=env, **STARTS)
     assert [r.returncode for r in runs] == [0] * RUNS, runs[0].stderr[-3000:]
