@@ -149,7 +149,7 @@ class CoSimulation:
         om = self._op_cache.get(key)
         if om is None:
             with one_blas_thread():  # set-up in a host's process: small matrices
-                om = self.discretiser.model_at(st.scale).at(st.s0, st.v, st.A)
+                om = self.model.with_adhesion_scale(st.scale).at(st.s0, st.v, st.A)
             self._op_cache[key] = om
             if len(self._op_cache) > CACHE_SIZE:
                 self._op_cache.popitem(last=False)

@@ -100,20 +100,8 @@ class Discretiser:
         self._widths = {}
         self._degrees = {}  # nodes per direction of the last boxes that varied in it
         self._last = {}
-        self._models: OrderedDict = OrderedDict()  # adhesion_scale -> the model on that rail
         self._origin = None  # the first operating point (box_bounds)
         self.boxes_built = self.exact_points = 0
-
-    def model_at(self, c: float):
-        """The model on the rail condition adhesion_scale ``c`` [1]
-        (:meth:`~wheelset_model.rail.linear_model.LinearWheelsetModel.with_adhesion_scale`:
-        a light copy sharing the assembled matrices), the last few kept."""
-        model = self._models.get(c)
-        if model is None:
-            model = self._models[c] = self.model.with_adhesion_scale(c)  # raises for a bad c
-            if len(self._models) > CACHE_SIZE:
-                self._models.popitem(last=False)
-        return model
 
     def step_map(self, s0: float, v: float, A: float, h: float, c: float = 1.0):
         """The discretised model at an operating point.
@@ -164,7 +152,7 @@ class Discretiser:
             else:
                 self._boxes[h] = []
         with one_blas_thread():
-            step = ExactStep(self.model_at(c).at(s0, v, A), h)
+            step = ExactStep(self.model.with_adhesion_scale(c).at(s0, v, A), h)
         self.exact_points += 1
         self._points[key] = step
         if len(self._points) > CACHE_SIZE:
@@ -178,9 +166,10 @@ class Discretiser:
                                     SCALE_WIDTH))
 
     def _scale_box_pays(self, h: float, point: tuple, last: tuple) -> bool:
-        """Whether a box with width in adhesion_scale, built now, would serve at least as
-        many steps as it has nodes, were (s0, v, c) to move on at their last rates: the
-        box is left once any coordinate leaves it (module docstring)."""
+        """Whether a box with width in adhesion_scale, built now, would serve
+        :data:`SCALE_BOX_MARGIN` times as many steps as it would have nodes, were (s0, v, c)
+        to move on at their last rates: the box is left once any coordinate leaves it
+        (module docstring)."""
         ws, wv, wc = self._widths_at(h, point[0], point[1])
         ahead = (1.8 * ws, 1.8 * wv, 1.8 * wc * point[2])  # the box is shifted 0.8 widths
         moving = [p != q for p, q in zip(point, last)]
@@ -191,14 +180,14 @@ class Discretiser:
         return served >= SCALE_BOX_MARGIN * nodes
 
     def _new_box(self, s0, v, c, h, last, moved):
-        self.model_at(c).at(s0, v, 0.0)  # validates the point (raises WheelsetError)
+        self.model.with_adhesion_scale(c).at(s0, v, 0.0)  # validates the point (raises)
         ws, wv, wc = self._widths_at(h, s0, v)
         evaluations = {}
 
         def evaluate(s, vv, cc):
             hit = evaluations.get((s, vv, cc))
             if hit is None:
-                om = self.model_at(cc).at(s, vv, 0.0)
+                om = self.model.with_adhesion_scale(cc).at(s, vv, 0.0)  # a light copy
                 Phi, Gam = discretise(om.A, om.B, h)
                 flat = np.concatenate([np.hstack([Phi, Gam]).ravel(),
                                        np.hstack([om.C, om.D, om.y0[:, None]]).ravel()])

@@ -72,7 +72,6 @@ class NonlinearIntegrator:
         self.model, self.max_substep, self.speed_hold = model, float(max_substep), speed_hold
         self.discretisation = check_discretisation(discretisation)
         self._ops: OrderedDict = OrderedDict()
-        self._models: OrderedDict = OrderedDict()  # adhesion_scale -> the model on that rail
         self._light_scale = None  # the adhesion_scale of the private model (_move_light)
         self._families: dict = {}
         self._light = self._light_law = self._reference = self._norm = self._forces = None
@@ -97,8 +96,7 @@ class NonlinearIntegrator:
         """The split model at (s0 [1], v [m/s], A [1]) on the rail condition adhesion_scale
         ``c`` [1], cached."""
         def make():
-            model = self._cached(self._models, c, lambda: self.model.with_adhesion_scale(c),
-                                 self.cache_size)
+            model = self.model.with_adhesion_scale(c)  # a light copy (about 20 µs)
             with one_blas_thread():  # set-up in a host's process: small matrices
                 return model.at(s0, v, A, self.speed_hold)
 
@@ -169,7 +167,7 @@ class NonlinearIntegrator:
         viscoelastic shaft's realisation moves its poles with b11, so its maps hold μ: one
         family per adhesion_scale ``c`` [1] then."""
         rail = 1.0 if A == 0.0 else c
-        key = (A, hs) if A == 0.0 else (A, hs, c)
+        key = (A, hs, rail)
         last = self._family_last
         if last is not None and last[0] == key:  # the family of the last step
             return last[1]
@@ -312,7 +310,7 @@ class NonlinearIntegrator:
         # _step_model and MatrixFamily.box_at (the box in use contains the point, not an
         # exact point)
         if not (h == hh and A == 0.0 and self._counts.get(h) == n
-                and self._families.get((A, hs)) is fam and type(outputs) is BoxStep
+                and self._families.get((A, hs, 1.0)) is fam and type(outputs) is BoxStep
                 and outputs.lb is lb and outputs._basis is None and abs(s0) < 1.0
                 and MIN_SPEED <= v < math.inf and box.contains(s0, v)
                 and fam._boxes[0][0] is box and (s0, v) not in fam._points):

@@ -237,7 +237,7 @@ def for_model(lin, resources: str | None = None, max_substep: float = MAX_SUBSTE
     if path is None:
         return None
     # made when first needed, in a host's process whose BLAS threads we do not control: on
-    # one thread, so that its round-off is that of every other process
+    # one thread, as the model itself was built (small matrices)
     with one_blas_thread():
         nm = native_model(lin)
         scan = pole_scan(nm)
