@@ -1,5 +1,5 @@
-"""The rail condition adhesion_scale on the Python paths: the split of the nonlinear contact
-holds no term of μ (its maps are the same on every rail), the integrator takes the scale into
+"""The rail condition adhesion_scale on the Python paths: with the elastic shaft the split of
+the nonlinear contact holds no term of μ (its maps are the same on every rail), the integrator takes the scale into
 its law at every step, and the boxes of ``fast`` interpolate over it as over s0 and v, against
 the exact discretisation with the scale moving at every step."""
 
@@ -118,7 +118,7 @@ def test_nonlinear_fast_takes_the_scale_at_every_step(models, preset):
     1e-6 of its peak of the exact discretisation, ``stable`` identical; the substep maps'
     boxes are those of the same run on a dry rail (the scale enters the law alone) and the
     outputs' discretiser builds no box over a scale that moves this fast (each box would
-    serve fewer steps than it has nodes): it discretises those points exactly."""
+    serve fewer steps than twice its nodes): it discretises those points exactly."""
     model = models[preset]
     names, exact, _ = _run(model, "exact", 320, _falling)
     _, fast, sim = _run(model, "fast", 320, _falling)
