@@ -134,9 +134,10 @@ int wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rh
     w->b11 = md->normal_load * w->slope / v;
     double omega0 = md->spin_per_speed * v;
     const double *bp[4] = {md->B_b11, md->B_lat, md->B_N, md->B_G};
-    double bc[4] = {w->b11, 1.0 / v, w->mu0, omega0};
     const double *kp[2] = {md->K_N, md->K_spin};
     w->v = v; /* (wsn_coefficients: the pieces' coefficients from b11, mu0 and v) */
+    double tb[5], tk[3]; /* 1 and the pieces' coefficients */
+    wsn_coefficients(md, w, tb, tk);
     w->bk_ready = 0; /* B(p), K(p) when they are read (wsn_ensure_bk) */
     if (A > 0.0)     /* the realisation below starts from them */
         wsn_ensure_bk(md, w);
@@ -165,7 +166,7 @@ int wsn_prepare(const wsn_model *md, wsn_work *w, double s0, double v, double rh
     for (size_t i = 0; i < m; i++) { /* B(p) z0 for the deflated zero pole */
         double s = 0.0;
         for (int k = 0; k < 5; k++)
-            s += (k ? bc[k - 1] : 1.0) * md->Bz0[(size_t)k * m + i];
+            s += tb[k] * md->Bz0[(size_t)k * m + i];
         w->Bz[i] = s;
     }
     double F0 = w->mu0 * md->normal_load;
